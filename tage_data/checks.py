@@ -1,0 +1,180 @@
+"""Rules over one instruction of the data model (any source format).
+
+:func:`check_instruction` returns findings without file and line; the caller knows those.
+:func:`canonicalize_types` applies the type repairs that the findings mark as repairable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from .findings import Finding
+from .grounding import bio_problems
+from .inventory import Inventory, Vocabulary, load_vocabulary
+from .errors import InputError
+from .model import Argument, Instruction, Modifier, Task
+
+
+def _near_duplicate(name: str, known: tuple[str, ...]) -> str | None:
+    """A canonical modifier name that ``name`` is a spelling variant of (isColor ~ isColour)."""
+    low = name.lower().replace("-", "_")
+    for k in known:
+        kl = k.lower()
+        if low == kl:
+            return k
+        if low.replace("_", "") == kl.replace("_", ""):
+            return k
+        # British/American spelling and one-letter slips
+        if low.replace("our", "or") == kl.replace("our", "or"):
+            return k
+    return None
+
+
+def type_finding(name: str, kind: str, inv: Inventory) -> Finding | None:
+    """A finding for a task/argument/modifier type that is not in its inventory, or None."""
+    own = {"task": inv.task_set, "argument": inv.argument_set, "modifier": inv.modifier_set}[kind]
+    if name in own:
+        return None
+    if kind == "modifier":
+        variant = inv.modifier_variants.get(name) or _near_duplicate(name, inv.modifier_types)
+        if variant and variant.lower() != name.lower():
+            return Finding("", 0, "TG204", f"modifier type {name!r} is a variant of {variant!r}", text=name,
+                           fix=f"write {variant!r}", repairable=True)
+    canonical = inv.canonical_type(name, kind)
+    if canonical:
+        return Finding("", 0, "TG202", f"{kind} type {name!r} is mis-cased", text=name,
+                       fix=f"write {canonical!r}", repairable=True)
+    for other, names in (("task", inv.task_set), ("argument", inv.argument_set), ("modifier", inv.modifier_set)):
+        if other != kind and (name in names or name.lower() in {n.lower() for n in names}):
+            return Finding("", 0, "TG203", f"{other} type {name!r} used as a {kind} type", text=name,
+                           fix=f"a {kind} needs one of the {kind} types (tage inventory --kind {kind})")
+    return Finding("", 0, "TG201", f"unknown {kind} type {name!r}", text=name,
+                   fix=f"use a {kind} type from schemas/inventory (tage inventory --kind {kind})")
+
+
+def _canonical(name: str, kind: str, inv: Inventory) -> str:
+    f = type_finding(name, kind, inv)
+    if f is None or not f.repairable:
+        return name
+    if kind == "modifier":
+        return inv.modifier_variants.get(name) or _near_duplicate(name, inv.modifier_types) or name
+    return inv.canonical_type(name, kind) or name
+
+
+def canonicalize_types(tasks: tuple[Task, ...], inv: Inventory) -> tuple[Task, ...]:
+    """Repair mis-cased types and modifier variants; anything else is left as it is."""
+    return tuple(
+        Task(span=t.span, type=_canonical(t.type, "task", inv), arguments=tuple(
+            Argument(span=a.span, type=_canonical(a.type, "argument", inv), modifiers=tuple(
+                Modifier(span=m.span, type=_canonical(m.type, "modifier", inv)) for m in a.modifiers))
+            for a in t.arguments))
+        for t in tasks
+    )
+
+
+def _vocab(key: str) -> Vocabulary | None:
+    try:
+        return load_vocabulary(key)
+    except InputError:
+        return None
+
+
+def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[str], Vocabulary | None] = _vocab,
+                      check_text: bool = True) -> list[Finding]:
+    out: list[Finding] = []
+    tokens = ins.tokens
+    n = len(tokens)
+    if check_text and tuple(ins.text.split()) != tokens:
+        out.append(Finding("", 0, "TG601", "tokens are not the whitespace-split text", text=ins.text[:80],
+                           fix="set tokens to text.split(), or fix the text"))
+    if not ins.tasks and ins.status.value in ("done", "needs_review"):
+        out.append(Finding("", 0, "TG603", f"instruction is marked {ins.status.value} but has no tasks"))
+
+    def span_range(span, what: str) -> bool:
+        if span.end >= n:
+            out.append(Finding("", 0, "TG112", f"{what} span {span} is outside the {n} tokens (0..{n - 1})",
+                               text=str(span), fix="spans are 0-based and inclusive"))
+            return False
+        return True
+
+    seen_subs: set = set()
+    seen_tasks: set = set()
+    task_spans = [t.span for t in ins.tasks]
+    for ti, t in enumerate(ins.tasks):
+        label = f"task {ti + 1} ({t.type})"
+        span_range(t.span, label)
+        if (f := type_finding(t.type, "task", inv)) is not None:
+            f.message = f"{label}: {f.message}"
+            out.append(f)
+        if not t.arguments:
+            out.append(Finding("", 0, "TG301", f"{label} has no arguments", text=ins.phrase(t.span) if t.span.end < n else ""))
+        if t in seen_subs:
+            out.append(Finding("", 0, "TG302", f"{label} repeats an earlier substructure exactly",
+                               fix="delete the repeated substructure"))
+        elif (t.span, t.type) in seen_tasks:
+            out.append(Finding("", 0, "TG304", f"{label}: task span {t.span} with type {t.type} appears in an earlier substructure too",
+                               fix="fine when one verb governs two object sets; otherwise merge the substructures"))
+        seen_subs.add(t)
+        seen_tasks.add((t.span, t.type))
+        seen_args: set = set()
+        for ai, a in enumerate(t.arguments):
+            alabel = f"{label}, argument {ai + 1} ({a.type})"
+            in_range = span_range(a.span, alabel)
+            if (f := type_finding(a.type, "argument", inv)) is not None:
+                f.message = f"{alabel}: {f.message}"
+                out.append(f)
+            if (a.span, a.type) in seen_args:
+                out.append(Finding("", 0, "TG303", f"{alabel} repeats an argument of the same task",
+                                   fix="delete the repeated argument"))
+            seen_args.add((a.span, a.type))
+            for bj in range(ai):
+                b = t.arguments[bj]
+                if b.span != a.span and b.span.overlaps(a.span):
+                    out.append(Finding("", 0, "TG305", f"{alabel} overlaps argument {bj + 1} ({b.type}): {a.span} vs {b.span}",
+                                       text=ins.phrase(a.span) if in_range else ""))
+            if a.span.overlaps(t.span):
+                out.append(Finding("", 0, "TG306", f"{alabel} overlaps its task's span {t.span}",
+                                   text=ins.phrase(a.span) if in_range else ""))
+            else:
+                for tj, ts in enumerate(task_spans):
+                    if tj != ti and ts.overlaps(a.span):
+                        out.append(Finding("", 0, "TG307", f"{alabel} overlaps the span {ts} of task {tj + 1}",
+                                           text=ins.phrase(a.span) if in_range else ""))
+                        break
+            for m in a.modifiers:
+                span_range(m.span, f"{alabel}, modifier {m.type}")
+                if (f := type_finding(m.type, "modifier", inv)) is not None:
+                    f.message = f"{alabel}: {f.message}"
+                    out.append(f)
+
+    seen_vocab: set[str] = set()
+    for layer in ins.grounding:
+        if layer.vocabulary in seen_vocab:
+            out.append(Finding("", 0, "TG406", f"two grounding layers for {layer.vocabulary}"))
+        seen_vocab.add(layer.vocabulary)
+        vocab = vocab_loader(layer.vocabulary)
+        if vocab is None:
+            out.append(Finding("", 0, "TG405", f"unknown detector vocabulary {layer.vocabulary!r}",
+                               fix="add its file under schemas/vocabularies, or fix the name"))
+        if len(layer.tags) != n:
+            out.append(Finding("", 0, "TG404", f"grounding layer {layer.vocabulary} has {len(layer.tags)} tags for {n} tokens",
+                               fix="one BIO tag per token"))
+        for p in bio_problems(layer.tags, vocab.class_names if vocab else None):
+            tok = tokens[p.index] if p.index < n else ""
+            out.append(Finding("", 0, p.code, f"{layer.vocabulary}, token {p.index} ({tok!r}): {p.message}",
+                               text=layer.tags[p.index]))
+    return out
+
+
+def unusual_argument_findings(ins: Instruction, inv: Inventory) -> list[Finding]:
+    """TG205: argument types that the paper's table does not list for the task type (opt-in warnings)."""
+    out = []
+    for ti, t in enumerate(ins.tasks):
+        usual = inv.usual_arguments.get(t.type)
+        if not usual:
+            continue
+        for a in t.arguments:
+            if a.type in inv.argument_set and a.type not in usual:
+                out.append(Finding("", 0, "TG205", f"task {ti + 1} ({t.type}): argument type {a.type} is unusual "
+                                   f"(usual: {', '.join(sorted(usual))})", text=a.type))
+    return out

@@ -1,0 +1,27 @@
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .. import msg
+from ..app import import_app
+
+
+@import_app.command("tage-release")
+def import_tage_release(
+    folder: Annotated[Path, typer.Argument(help="The release folder (holding data/train.csv, dev.csv, test.csv).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+) -> None:
+    """Import the tagE release CSVs: repairs only what is unambiguous, logs each repair in repairs.jsonl,
+    and keeps rows that need a person with status needs_review."""
+    from ...release import import_release
+
+    r = import_release(folder, output)
+    splits = ", ".join(f"{s} {n}" for s, n in r.by_split.items())
+    msg.good(f"imported {r.rows} instructions ({splits}) into {output}")
+    msg.info(f"{r.repairs} repairs in {r.repaired_rows} rows; log: {output / 'repairs.jsonl'}")
+    if r.needs_review:
+        msg.warn(f"{len(r.needs_review)} rows kept with status needs_review: {', '.join(r.needs_review[:10])}"
+                 + (" …" if len(r.needs_review) > 10 else ""))

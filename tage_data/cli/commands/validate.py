@@ -1,0 +1,65 @@
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..app import app
+from .. import msg
+
+
+def _codes(value: str | None) -> frozenset[str]:
+    return frozenset(c.strip().upper() for c in (value or "").split(",") if c.strip())
+
+
+@app.command()
+def validate(
+    paths: Annotated[list[Path], typer.Argument(help="Corpus folders, .jsonl files, release CSVs or release folders.")],
+    format: Annotated[str, typer.Option("--format", "-f", help="text or json (one JSON object per finding).")] = "text",
+    select: Annotated[str | None, typer.Option(help="Only these codes or code prefixes, comma-separated (e.g. TG1,TG508).")] = None,
+    ignore: Annotated[str | None, typer.Option(help="Drop these codes or prefixes, comma-separated.")] = None,
+    unusual_arguments: Annotated[bool, typer.Option(help="Also warn about argument types the paper does not list for a task type (TG205).")] = False,
+    errors_only: Annotated[bool, typer.Option("--errors-only", help="Print errors, not warnings.")] = False,
+) -> None:
+    """Check corpora strictly. Exit 0 when clean, 1 when errors were found, 2 on unusable input."""
+    from ...findings import CODES
+    from ...validate import ValidationOptions, ValidationSummary, validate_paths
+
+    if format not in ("text", "json"):
+        msg.fail(f"unknown --format {format!r}", fix="use --format text or --format json")
+    for code in _codes(select) | _codes(ignore):
+        if not any(c.startswith(code) for c in CODES):
+            msg.fail(f"no finding code starts with {code!r}", fix="see the code table in README.md")
+    options = ValidationOptions(unusual_arguments=unusual_arguments, select=_codes(select), ignore=_codes(ignore))
+    summary = ValidationSummary()
+    out = sys.stdout
+    for f in validate_paths(paths, options, summary):
+        if errors_only and f.severity != "error":
+            continue
+        if format == "json":
+            out.write(json.dumps(f.as_dict(), ensure_ascii=False) + "\n")
+        else:
+            text = f"  [{f.text}]" if f.text else ""
+            fix = f"  (fix: {f.fix})" if f.fix else ""
+            out.write(f"{f.file}:{f.line}: {f.code} {f.severity}: {f.message}{text}{fix}\n")
+    if format == "text":
+        _print_summary(summary, CODES)
+    raise typer.Exit(1 if summary.errors else 0)
+
+
+def _print_summary(summary, codes) -> None:
+    from rich.table import Table
+
+    if summary.by_code:
+        table = Table(title="findings by code", title_justify="left")
+        for col in ("code", "severity", "what", "count"):
+            table.add_column(col, justify="right" if col == "count" else "left")
+        for code, n in sorted(summary.by_code.items()):
+            table.add_row(code, codes[code][0], codes[code][1], str(n))
+        msg.err_console.print(table)
+    line = (f"{summary.instructions} instructions in {summary.files} files: "
+            f"{summary.errors} errors, {summary.warnings} warnings")
+    (msg.error if summary.errors else msg.good)(line)

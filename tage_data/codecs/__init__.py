@@ -1,0 +1,1 @@
+"""Codecs: one per notation. Each has a reader and one canonical writer."""

@@ -1,0 +1,192 @@
+"""The canonical corpus format: a folder with ``manifest.json`` and JSON Lines files, one instruction a line.
+
+Reading streams (memory stays flat in corpus size); writing is atomic: the whole folder is built beside
+the target and swapped in, so a failure never leaves half a corpus over a good one. A single ``.jsonl``
+file (no manifest) is read as a corpus too.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from . import __version__
+from .atomic import atomic_directory, atomic_write
+from .errors import InputError
+from .model import Instruction
+
+MANIFEST = "manifest.json"
+FORMAT = "tage-corpus/1"
+
+
+class CorpusFile(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    path: str
+    sha256: str
+    instructions: int
+    split: str | None = None
+
+
+class Manifest(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    format: str = FORMAT
+    name: str
+    version: str = "1"
+    description: str = ""
+    license: str | None = None
+    citation: str | None = None
+    homepage: str | None = None
+    inventories: dict[str, str] = Field(default_factory=dict)  # inventory file -> sha256
+    vocabularies: list[str] = Field(default_factory=list)  # name@version of every grounding layer used
+    files: list[CorpusFile] = Field(default_factory=list)
+    created_by: str = f"tage {__version__}"
+
+
+@dataclass(frozen=True)
+class Record:
+    """An instruction with where it was read from (1-based physical line)."""
+
+    instruction: Instruction
+    file: Path
+    line: int
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def read_manifest(folder: Path) -> Manifest:
+    path = folder / MANIFEST
+    try:
+        return Manifest.model_validate_json(path.read_bytes())
+    except FileNotFoundError:
+        raise InputError("no manifest.json in this folder", file=str(folder),
+                         fix="point at a corpus folder written by tage, or at a .jsonl file") from None
+    except ValidationError as e:
+        raise InputError(f"invalid manifest: {_first_error(e)}", file=str(path)) from None
+
+
+def corpus_files(path: Path) -> list[Path]:
+    """The JSON Lines files of a corpus folder (in manifest order) or the single file given."""
+    path = Path(path)
+    if path.is_dir():
+        if (path / MANIFEST).exists():
+            return [path / f.path for f in read_manifest(path).files]
+        files = sorted(path.glob("*.jsonl"))
+        if not files:
+            raise InputError("folder holds no manifest.json and no .jsonl files", file=str(path),
+                             fix="pass a corpus folder written by tage, or a .jsonl file")
+        return files
+    if not path.exists():
+        raise InputError("no such file or folder", file=str(path))
+    return [path]
+
+
+def _first_error(e: ValidationError) -> str:
+    err = e.errors()[0]
+    loc = ".".join(str(x) for x in err["loc"])
+    return f"{loc}: {err['msg']}" if loc else err["msg"]
+
+
+def parse_line(line: str | bytes, file: Path | str, lineno: int) -> Instruction:
+    try:
+        return Instruction.model_validate_json(line)
+    except ValidationError as e:
+        raise InputError(f"not a valid instruction: {_first_error(e)}", file=str(file), line=lineno,
+                         fix="see the format specification in README.md, or run `tage validate` for every problem") from None
+
+
+def iter_records(path: Path | str) -> Iterator[Record]:
+    """Stream every instruction of a corpus; raises :class:`InputError` at the first unreadable line."""
+    for file in corpus_files(Path(path)):
+        try:
+            fh = open(file, "rb")
+        except OSError as e:
+            raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
+        with fh:
+            for lineno, line in enumerate(fh, 1):
+                if line.strip():
+                    yield Record(parse_line(line, file, lineno), file, lineno)
+
+
+def iter_instructions(path: Path | str) -> Iterator[Instruction]:
+    for rec in iter_records(path):
+        yield rec.instruction
+
+
+def read_instructions(path: Path | str) -> list[Instruction]:
+    return list(iter_instructions(path))
+
+
+def dump_instruction(instruction: Instruction) -> str:
+    """One line of the canonical format (defaults left out, field order fixed)."""
+    return instruction.model_dump_json(exclude_defaults=True)
+
+
+def _inventory_hashes() -> dict[str, str]:
+    from .inventory import schemas_dir
+
+    root = schemas_dir() / "inventory"
+    return {p.name: sha256_file(p) for p in sorted(root.glob("*.json"))}
+
+
+def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, name: str, split_files: bool = True,
+                 **manifest_fields) -> Manifest:
+    """Write a corpus folder atomically: one ``<split>.jsonl`` per split (``instructions.jsonl`` if none)."""
+    folder = Path(folder)
+    if folder.exists() and (folder.is_file() or (any(folder.iterdir()) and not (folder / MANIFEST).exists())):
+        raise InputError("refusing to replace something that is not a tagE corpus folder", file=str(folder),
+                         fix="choose a new output folder, or remove it first")
+    counts: dict[str, int] = {}
+    vocabularies: set[str] = set()
+    with atomic_directory(folder) as tmp:
+        handles: dict[str, object] = {}
+        try:
+            for ins in instructions:
+                key = (ins.split or "instructions") if split_files else "instructions"
+                fh = handles.get(key)
+                if fh is None:
+                    fh = handles[key] = open(tmp / f"{key}.jsonl", "w", encoding="utf-8")
+                fh.write(dump_instruction(ins))
+                fh.write("\n")
+                counts[key] = counts.get(key, 0) + 1
+                vocabularies.update(g.vocabulary for g in ins.grounding)
+        finally:
+            for fh in handles.values():
+                fh.close()
+        files = [CorpusFile(path=f"{k}.jsonl", sha256=sha256_file(tmp / f"{k}.jsonl"), instructions=n,
+                            split=None if k == "instructions" else k)
+                 for k, n in counts.items()]
+        manifest = Manifest(name=name, files=files, vocabularies=sorted(vocabularies),
+                            inventories=_inventory_hashes(), **manifest_fields)
+        (tmp / MANIFEST).write_text(manifest.model_dump_json(indent=2) + "\n", encoding="utf-8")
+    return manifest
+
+
+def write_jsonl(path: Path | str, instructions: Iterable[Instruction]) -> int:
+    """Write one JSON Lines file atomically; returns the number of instructions."""
+    n = 0
+    with atomic_write(path) as f:
+        for ins in instructions:
+            f.write(dump_instruction(ins))
+            f.write("\n")
+            n += 1
+    return n
+
+
+def load_manifest_or_none(path: Path | str) -> Manifest | None:
+    path = Path(path)
+    return read_manifest(path) if path.is_dir() and (path / MANIFEST).exists() else None
+
+
+def manifest_summary(m: Manifest) -> dict:
+    return json.loads(m.model_dump_json())

@@ -1,0 +1,243 @@
+"""The tagE release CSV <-> the data model: one analysis shared by the validator and the importer.
+
+:func:`analyse_row` reads a row tolerantly and returns the best instruction it can build, every finding,
+and whether every error is unambiguously repairable. The validator reports the findings; the importer
+keeps the repaired instruction (status ``done``) or, when something needs a person, the best-effort
+instruction with status ``needs_review`` and the findings in its notes. No row is dropped.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .checks import canonicalize_types, check_instruction
+from .codecs.release_csv import CsvProblem, ReleaseRow, read_release_csv, write_release_csv
+from .codecs.seq2seq import Seq2SeqArgument, Seq2SeqTask, parse_seq2seq, write_seq2seq
+from .codecs.spanstring import scan_span_string, write_span_string
+from .errors import InputError, ParseError
+from .findings import Finding
+from .grounding import grounding_of, tags_from_chunks
+from .inventory import DEFAULT_VOCABULARY, Inventory, Vocabulary, load_inventory, load_vocabulary
+from .model import GroundingLayer, Instruction, Provenance, Status, Task
+
+CORPUS = "tage-release"
+SPLITS = ("train", "dev", "test")
+
+
+def instruction_to_seq2seq(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY, unknown: str = "unk") -> tuple[Seq2SeqTask, ...]:
+    """The seq2seq view of an instruction: lowercased types and phrases, groundings from the layer."""
+    layer = ins.layer(vocabulary)
+    toks = [t.lower() for t in ins.tokens]
+    return tuple(
+        Seq2SeqTask(t.type.lower(), " ".join(toks[t.span.start : t.span.end + 1]), tuple(
+            Seq2SeqArgument(a.type.lower(), " ".join(toks[a.span.start : a.span.end + 1]), grounding_of(layer, a.span, unknown))
+            for a in t.arguments))
+        for t in ins.tasks
+    )
+
+
+def instruction_to_row(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY) -> tuple[str, str, str]:
+    return " ".join(ins.tokens), write_span_string(ins.tasks), write_seq2seq(instruction_to_seq2seq(ins, vocabulary))
+
+
+@dataclass
+class RowAnalysis:
+    row: ReleaseRow
+    instruction: Instruction
+    findings: list[Finding] = field(default_factory=list)
+    repairs: list[Finding] = field(default_factory=list)  # repairable findings that the instruction undoes
+
+    @property
+    def needs_review(self) -> bool:
+        return self.instruction.status is Status.needs_review
+
+
+def _compare_columns(tasks: tuple[Task, ...], tokens: list[str], s2s: tuple[Seq2SeqTask, ...]) -> list[Finding]:
+    out: list[Finding] = []
+    low = [t.lower() for t in tokens]
+
+    def phrase(span) -> str:
+        return " ".join(low[span.start : span.end + 1])
+
+    if len(tasks) != len(s2s):
+        out.append(Finding("", 0, "TG502", f"span column has {len(tasks)} tasks, seq2seq column {len(s2s)}"))
+    for i, (t, s) in enumerate(zip(tasks, s2s)):
+        where = f"task {i + 1}"
+        if t.type.lower() != s.type:
+            out.append(Finding("", 0, "TG503", f"{where}: {t.type} in the span column, {s.type} in seq2seq", text=s.type))
+        if t.span.end < len(tokens) and phrase(t.span) != s.phrase:
+            out.append(Finding("", 0, "TG504", f"{where}: phrase {phrase(t.span)!r} vs {s.phrase!r} in seq2seq", text=s.phrase))
+        if len(t.arguments) != len(s.arguments):
+            out.append(Finding("", 0, "TG505", f"{where}: {len(t.arguments)} arguments in the span column, "
+                                               f"{len(s.arguments)} in seq2seq"))
+        for j, (a, b) in enumerate(zip(t.arguments, s.arguments)):
+            awhere = f"{where}, argument {j + 1}"
+            if a.type.lower() != b.type:
+                out.append(Finding("", 0, "TG506", f"{awhere}: {a.type} vs {b.type} in seq2seq", text=b.type))
+            if a.span.end < len(tokens) and phrase(a.span) != b.phrase:
+                out.append(Finding("", 0, "TG504", f"{awhere}: phrase {phrase(a.span)!r} vs {b.phrase!r} in seq2seq",
+                                   text=b.phrase))
+    return out
+
+
+def _groundings(tasks: tuple[Task, ...], tokens: list[str], s2s: tuple[Seq2SeqTask, ...]) -> list[tuple[object, str]]:
+    """(span, label) for every argument: by position where the columns agree, else by (type, phrase)."""
+    low = [t.lower() for t in tokens]
+    items = []
+    for i, t in enumerate(tasks):
+        s = s2s[i] if i < len(s2s) else None
+        for j, a in enumerate(t.arguments):
+            label = None
+            phrase = " ".join(low[a.span.start : a.span.end + 1])
+            if s is not None and j < len(s.arguments) and s.arguments[j].type == a.type.lower() and s.arguments[j].phrase == phrase:
+                label = s.arguments[j].grounding
+            else:
+                for st in s2s:
+                    for b in st.arguments:
+                        if b.type == a.type.lower() and b.phrase == phrase:
+                            label = b.grounding
+                            break
+                    if label:
+                        break
+            if label is not None:
+                items.append((a.span, label))
+    return items
+
+
+def analyse_row(row: ReleaseRow, split: str | None, inv: Inventory | None = None, vocab: Vocabulary | None = None,
+                corpus: str = CORPUS) -> RowAnalysis:
+    inv = inv or load_inventory()
+    vocab = vocab or load_vocabulary(DEFAULT_VOCABULARY)
+    findings: list[Finding] = []
+    tokens = row.input.split()
+    if row.input != " ".join(tokens):
+        findings.append(Finding("", 0, "TG602", "stray whitespace in the input text", text=repr(row.input[:60]),
+                                fix="single spaces between words, none at the ends", repairable=True))
+    scan = scan_span_string(row.tage_output, inv.argument_set)
+    for issue in scan.issues:
+        findings.append(Finding("", 0, issue.code, f"span column, character {issue.position + 1}: {issue.message}",
+                                text=issue.excerpt, repairable=issue.repairable))
+    raw_tasks = scan.tasks()
+    raw = Instruction(id="_", text=" ".join(tokens), tokens=tuple(tokens), tasks=raw_tasks)
+    findings += check_instruction(raw, inv, check_text=False)
+    tasks = canonicalize_types(raw_tasks, inv)
+
+    try:
+        s2s = parse_seq2seq(row.seq2seq_output)
+    except ParseError as e:
+        findings.append(Finding("", 0, "TG501", f"seq2seq column, character {e.position + 1}: {e.message}",
+                                text=row.seq2seq_output[max(0, e.position - 15) : e.position + 15]))
+        s2s = ()
+    else:
+        findings += _compare_columns(tasks, tokens, s2s)
+    in_range = all(a.span.end < len(tokens) for t in tasks for a in t.arguments)
+    items = _groundings(tasks, tokens, s2s) if in_range else []
+    for span, label in items:
+        if label != vocab.unknown and label not in vocab:
+            findings.append(Finding("", 0, "TG507", f"grounding {label!r} of {span} is not in {vocab.key}", text=label,
+                                    fix=f"use a class of {vocab.key} or {vocab.unknown!r}"))
+    items = [(s, l) for s, l in items if l == vocab.unknown or l in vocab]
+    tags, conflicts = tags_from_chunks(len(tokens), items, vocab.unknown)
+    for span, label, why in conflicts:
+        findings.append(Finding("", 0, "TG508", f"argument {span} grounded as {label!r} {why}", text=label))
+
+    errors = [f for f in findings if f.severity == "error"]
+    status = Status.done if all(f.repairable for f in errors) else Status.needs_review
+    split_part = f"{split}/" if split else ""
+    ins = Instruction(
+        id=f"{corpus}/{split_part}{row.index + 1:04d}",
+        text=" ".join(tokens),
+        tokens=tuple(tokens),
+        tasks=tasks,
+        grounding=(GroundingLayer(vocabulary=vocab.key, tags=tags),),
+        split=split,
+        status=status,
+        provenance=Provenance(corpus=corpus, file=row.file.name, row=row.index + 1, extra={"line": row.line}),
+        notes=tuple(f"{f.code}: {f.message}" for f in errors if not f.repairable),
+    )
+    for f in findings:
+        f.file, f.line, f.id = str(row.file), row.line, ins.id
+    return RowAnalysis(row, ins, findings, [f for f in findings if f.repairable])
+
+
+def release_files(folder: Path) -> list[tuple[str, Path]]:
+    """(split, csv path) of a release folder (``data/*.csv`` or ``*.csv``)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError("not a folder", file=str(folder), fix="pass the release folder that holds data/train.csv")
+    data = folder / "data" if (folder / "data").is_dir() else folder
+    found = [(s, data / f"{s}.csv") for s in SPLITS if (data / f"{s}.csv").exists()]
+    if not found:
+        raise InputError("no train.csv, dev.csv or test.csv here", file=str(data),
+                         fix="pass the release folder (with data/train.csv, data/dev.csv, data/test.csv)")
+    return found
+
+
+def iter_release(folder: Path, problems: list[CsvProblem] | None = None) -> Iterator[RowAnalysis]:
+    inv, vocab = load_inventory(), load_vocabulary(DEFAULT_VOCABULARY)
+    for split, path in release_files(folder):
+        for row in read_release_csv(path, problems):
+            yield analyse_row(row, split, inv, vocab)
+
+
+def export_release(instructions, out_dir: Path, vocabulary: str = DEFAULT_VOCABULARY) -> dict[str, int]:
+    """Write ``<split>.csv`` per split (``instructions.csv`` if unsplit); returns rows per file."""
+    by_split: dict[str, list[tuple[str, str, str]]] = {}
+    for ins in instructions:
+        by_split.setdefault(ins.split or "instructions", []).append(instruction_to_row(ins, vocabulary))
+    return {s: write_release_csv(Path(out_dir) / f"{s}.csv", rows) for s, rows in by_split.items()}
+
+
+@dataclass
+class ImportReport:
+    rows: int = 0
+    by_split: dict[str, int] = field(default_factory=dict)
+    repaired_rows: int = 0
+    repairs: int = 0
+    needs_review: list[str] = field(default_factory=list)
+
+
+def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportReport:
+    """Convert a release folder into a canonical corpus at ``out`` (atomic), with ``repairs.jsonl`` beside
+    the instruction files: one line per repair or unrepairable finding, naming the row."""
+    import json
+
+    from .atomic import atomic_write
+    from .corpus import write_corpus
+
+    problems: list[CsvProblem] = []
+    report = ImportReport()
+    log: list[dict] = []
+
+    def rows():
+        for a in iter_release(folder, problems):
+            if problems:
+                p = problems[0]
+                raise InputError(p.message, file=str(p.file), line=p.line, fix=p.fix)
+            ins = a.instruction
+            report.rows += 1
+            report.by_split[ins.split] = report.by_split.get(ins.split, 0) + 1
+            if a.repairs:
+                report.repaired_rows += 1
+                report.repairs += len(a.repairs)
+            if a.needs_review:
+                report.needs_review.append(ins.id)
+            for f in a.findings:
+                if f.repairable or f.severity == "error":
+                    log.append({"id": ins.id, "file": Path(f.file).name, "line": f.line, "code": f.code,
+                                "action": "repaired" if f.repairable else "needs_review", "message": f.message,
+                                "text": f.text})
+            yield ins
+
+    from .inventory import load_inventory as _inv
+
+    _inv()
+    write_corpus(out, rows(), name=name, description="The tagE release (Sarkar et al., EMNLP 2023 Findings), imported by tage.",
+                 license="MIT", homepage="https://github.com/csarkar/tagE",
+                 citation="Sarkar, Mitra, Pramanick, Nayak. tagE: Enabling an Embodied Agent to Understand Human Instructions. Findings of EMNLP 2023.")
+    with atomic_write(Path(out) / "repairs.jsonl") as f:
+        for entry in log:
+            f.write(json.dumps(entry, ensure_ascii=False) + "\n")
+    return report

@@ -1,0 +1,233 @@
+"""The strict validator: every problem of a corpus, each with a stable code, file and 1-based line.
+
+Reads the canonical format (folders with a manifest, or ``.jsonl`` files) and the release CSV.
+Instructions are checked one at a time as they stream past; only a hash per instruction is kept for the
+checks across instructions (duplicates, conflicting annotations, test leakage).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .checks import check_instruction, unusual_argument_findings
+from .codecs.release_csv import CsvProblem, read_release_csv
+from .corpus import MANIFEST, corpus_files, load_manifest_or_none, parse_line, sha256_file
+from .errors import InputError
+from .findings import Finding
+from .inventory import load_inventory, load_vocabulary
+from .model import Instruction
+from .release import analyse_row
+
+_PUNCT = re.compile(r"[^\w\s]")
+
+
+def normalise_text(text: str) -> str:
+    """The identity used for duplicate and leakage checks: case, whitespace and punctuation folded."""
+    return " ".join(_PUNCT.sub(" ", text.lower()).split())
+
+
+def _digest(s: str) -> bytes:
+    return hashlib.blake2b(s.encode(), digest_size=12).digest()
+
+
+@dataclass
+class ValidationOptions:
+    unusual_arguments: bool = False  # TG205 warnings (opt-in: the paper's table is not exhaustive)
+    select: frozenset[str] = frozenset()  # only these codes (prefixes allowed), if given
+    ignore: frozenset[str] = frozenset()  # drop these codes (prefixes allowed)
+    test_splits: frozenset[str] = frozenset({"test"})
+
+    def keep(self, code: str) -> bool:
+        if self.select and not any(code.startswith(s) for s in self.select):
+            return False
+        return not any(code.startswith(s) for s in self.ignore)
+
+
+@dataclass
+class ValidationSummary:
+    files: int = 0
+    instructions: int = 0
+    errors: int = 0
+    warnings: int = 0
+    by_code: Counter = field(default_factory=Counter)
+
+    def add(self, f: Finding) -> None:
+        self.by_code[f.code] += 1
+        if f.severity == "error":
+            self.errors += 1
+        else:
+            self.warnings += 1
+
+
+@dataclass
+class _Seen:
+    file: str
+    line: int
+    split: str | None
+    annotation: bytes
+
+
+class _CrossChecks:
+    """Duplicates within a split, identical inputs annotated differently, test inputs seen elsewhere."""
+
+    def __init__(self, test_splits: frozenset[str]):
+        self.first: dict[bytes, _Seen] = {}
+        self.splits: dict[bytes, set[str | None]] = {}
+        self.reported_leak: set[bytes] = set()
+        self.ids: dict[str, tuple[str, int]] = {}
+        self.test_splits = test_splits
+
+    def add(self, text: str, split: str | None, annotation: bytes, file: str, line: int, ident: str | None) -> list[Finding]:
+        out: list[Finding] = []
+        if ident is not None:
+            if ident in self.ids:
+                f0, l0 = self.ids[ident]
+                out.append(Finding(file, line, "TG804", f"id {ident!r} was already used at {f0}:{l0}",
+                                   text=ident, fix="ids must be unique in a corpus"))
+            else:
+                self.ids[ident] = (file, line)
+        key = _digest(normalise_text(text))
+        seen = self.first.get(key)
+        if seen is None:
+            self.first[key] = _Seen(file, line, split, annotation)
+            self.splits[key] = {split}
+            return out
+        where = f"{seen.file}:{seen.line}"
+        if seen.annotation != annotation:
+            out.append(Finding(file, line, "TG802", f"same input as {where}, annotated differently", text=text[:60],
+                               fix="make the annotations agree, or drop one"))
+        elif split == seen.split:
+            out.append(Finding(file, line, "TG801", f"same input as {where} in split {split!r}", text=text[:60],
+                               fix="drop the duplicate"))
+        splits = self.splits[key]
+        if split not in splits:
+            splits.add(split)
+        if key not in self.reported_leak and any(s in self.test_splits for s in splits) and any(s not in self.test_splits for s in splits):
+            self.reported_leak.add(key)
+            out.append(Finding(file, line, "TG803", f"input occurs in splits {sorted(map(str, splits))} (also {where})",
+                               text=text[:60], fix="keep test inputs out of train and dev (tage split handles this)"))
+        return out
+
+
+def _annotation_key(ins: Instruction) -> bytes:
+    parts = [repr([(t.span.start, t.span.end, t.type, [(a.span.start, a.span.end, a.type,
+                                                        [(m.span.start, m.span.end, m.type) for m in a.modifiers])
+                                                       for a in t.arguments]) for t in ins.tasks])]
+    parts += [f"{g.vocabulary}:{' '.join(g.tags)}" for g in sorted(ins.grounding, key=lambda g: g.vocabulary)]
+    return _digest("\n".join(parts))
+
+
+def _is_csv(path: Path) -> bool:
+    return path.suffix.lower() == ".csv"
+
+
+def expand_paths(paths: Iterable[Path | str]) -> list[Path]:
+    """Files to validate: corpus folders, release folders (``data/*.csv``), ``.jsonl`` and ``.csv`` files."""
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise InputError("no such file or folder", file=str(p))
+        if p.is_dir() and not (p / MANIFEST).exists():
+            csvs = sorted((p / "data").glob("*.csv")) if (p / "data").is_dir() else sorted(p.glob("*.csv"))
+            jsonl = sorted(p.glob("*.jsonl"))
+            if not csvs and not jsonl:
+                raise InputError("folder holds no corpus (no manifest.json, .jsonl or .csv files)", file=str(p))
+            out += csvs + jsonl
+        elif p.is_dir():
+            out.append(p)
+        elif p.suffix.lower() in (".csv", ".jsonl", ".json"):
+            out.append(p)
+        else:
+            raise InputError("unknown file type", file=str(p), fix="validate .jsonl, .csv files or corpus folders")
+    return out
+
+
+def _manifest_findings(folder: Path) -> list[Finding]:
+    m = load_manifest_or_none(folder)
+    out = []
+    if m is None:
+        return out
+    for f in m.files:
+        path = folder / f.path
+        if not path.exists():
+            out.append(Finding(str(folder / MANIFEST), 1, "TG705", f"listed file {f.path} is missing"))
+            continue
+        if sha256_file(path) != f.sha256:
+            out.append(Finding(str(path), 1, "TG705", f"sha256 differs from the manifest's", severity="warning",
+                               fix="the file was edited outside tage: re-save it with tage, or re-import"))
+    return out
+
+
+def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | None = None,
+                   summary: ValidationSummary | None = None) -> Iterator[Finding]:
+    """Stream every finding for the given paths, in file order."""
+    options = options or ValidationOptions()
+    summary = summary if summary is not None else ValidationSummary()
+    inv = load_inventory()
+    vocab = load_vocabulary("tage-release@1")
+    cross = _CrossChecks(options.test_splits)
+
+    def emit(found: Iterable[Finding]) -> Iterator[Finding]:
+        for f in found:
+            if options.keep(f.code):
+                summary.add(f)
+                yield f
+
+    for target in expand_paths(paths):
+        if target.is_dir():
+            yield from emit(_manifest_findings(target))
+            files = corpus_files(target)
+        else:
+            files = [target]
+        for file in files:
+            summary.files += 1
+            if _is_csv(file):
+                problems: list[CsvProblem] = []
+                split = file.stem
+                for row in read_release_csv(file, problems):
+                    summary.instructions += 1
+                    yield from emit(Finding(str(p.file), p.line, p.code, p.message, p.severity, p.text, p.fix) for p in problems)
+                    problems.clear()
+                    a = analyse_row(row, split, inv, vocab)
+                    found = list(a.findings)
+                    if options.unusual_arguments:
+                        found += [_at(f, str(file), row.line, a.instruction.id) for f in unusual_argument_findings(a.instruction, inv)]
+                    found += cross.add(row.input, split, _annotation_key(a.instruction), str(file), row.line, None)
+                    yield from emit(found)
+                yield from emit(Finding(str(p.file), p.line, p.code, p.message, p.severity, p.text, p.fix) for p in problems)
+                continue
+            yield from emit(_validate_jsonl(file, inv, options, cross, summary))
+
+
+def _at(f: Finding, file: str, line: int, ident: str | None) -> Finding:
+    f.file, f.line, f.id = file, line, ident
+    return f
+
+
+def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossChecks, summary: ValidationSummary) -> Iterator[Finding]:
+    try:
+        fh = open(file, "rb")
+    except OSError as e:
+        raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
+    with fh:
+        for lineno, line in enumerate(fh, 1):
+            if not line.strip():
+                continue
+            summary.instructions += 1
+            try:
+                ins = parse_line(line, file, lineno)
+            except InputError as e:
+                yield Finding(str(file), lineno, "TG704", e.message, text=line[:80].decode("utf-8", "replace"), fix=e.fix)
+                continue
+            found = check_instruction(ins, inv)
+            if options.unusual_arguments:
+                found += unusual_argument_findings(ins, inv)
+            for f in found:
+                _at(f, str(file), lineno, ins.id)
+            yield from found
+            yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id)
