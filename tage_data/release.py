@@ -207,15 +207,11 @@ def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportRepo
     from .atomic import atomic_write
     from .corpus import write_corpus
 
-    problems: list[CsvProblem] = []
     report = ImportReport()
     log: list[dict] = []
 
     def rows():
-        for a in iter_release(folder, problems):
-            if problems:
-                p = problems[0]
-                raise InputError(p.message, file=str(p.file), line=p.line, fix=p.fix)
+        for a in iter_release(folder):  # a file-level CSV error raises InputError: nothing is written
             ins = a.instruction
             report.rows += 1
             report.by_split[ins.split] = report.by_split.get(ins.split, 0) + 1
@@ -231,9 +227,6 @@ def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportRepo
                                 "text": f.text})
             yield ins
 
-    from .inventory import load_inventory as _inv
-
-    _inv()
     write_corpus(out, rows(), name=name, description="The tagE release (Sarkar et al., EMNLP 2023 Findings), imported by tage.",
                  license="MIT", homepage="https://github.com/csarkar/tagE",
                  citation="Sarkar, Mitra, Pramanick, Nayak. tagE: Enabling an Embodied Agent to Understand Human Instructions. Findings of EMNLP 2023.")

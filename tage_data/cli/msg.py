@@ -8,7 +8,7 @@ from typing import NoReturn
 from rich.console import Console
 
 console = Console(highlight=False)
-err_console = Console(stderr=True, highlight=False)
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 
 def info(text: str) -> None:

@@ -61,11 +61,10 @@ def parse_seq2seq(text: str) -> tuple[Seq2SeqTask, ...]:
         raise ParseError("empty seq2seq string", text, 0)
     tasks: list[Seq2SeqTask] = []
     for sep, piece, off in _pieces(text):
-        lead = len(piece) - len(piece.lstrip())
         if not piece.strip():
             raise ParseError(f"empty element after {sep!r}" if sep else "empty element", text, off)
         if sep in ("", ";"):
-            type_, phrase, poff = _type_and_phrase(piece, off + lead, text, "task")
+            type_, phrase, poff = _type_and_phrase(piece, off, text, "task")
             phrase = " ".join(phrase.split())
             if ":" in phrase:
                 raise ParseError("a task carries no grounding: unexpected ':'", text, poff + phrase.find(":"))
@@ -73,7 +72,7 @@ def parse_seq2seq(text: str) -> tuple[Seq2SeqTask, ...]:
                 raise ParseError("task has an empty phrase", text, poff)
             tasks.append(Seq2SeqTask(type_, phrase))
             continue
-        type_, rest, poff = _type_and_phrase(piece, off + lead, text, "argument")
+        type_, rest, poff = _type_and_phrase(piece, off, text, "argument")
         colon = rest.rfind(":")
         if colon < 0:
             raise ParseError("argument has no ':grounding' after its phrase", text, poff + len(rest.rstrip()))

@@ -1,0 +1,53 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+RELEASE = SHARED / "corpora" / "tage-release"
+HOUSEHOLD = REPO / "corpora" / "household" / "corpus"
+
+
+@pytest.fixture(scope="session")
+def release_dir() -> Path:
+    if not (RELEASE / "data" / "train.csv").exists():
+        pytest.skip("../shared/corpora/tage-release is absent")
+    return RELEASE
+
+
+@pytest.fixture(scope="session")
+def imported_release(release_dir, tmp_path_factory) -> Path:
+    from tage_data.release import import_release
+
+    out = tmp_path_factory.mktemp("release") / "corpus"
+    import_release(release_dir, out)
+    return out
+
+
+class CliResult:
+    def __init__(self, code: int, out: str, err: str):
+        self.code, self.out, self.err = code, out, err
+
+
+@pytest.fixture
+def tage(capsys, monkeypatch):
+    """Run the real `tage` entry point in-process: tage("validate", path) -> CliResult(code, out, err)."""
+    from tage_data.cli import main
+
+    def run(*args) -> CliResult:
+        monkeypatch.setattr(sys, "argv", ["tage", *map(str, args)])
+        capsys.readouterr()
+        code = 0
+        try:
+            main()
+        except SystemExit as e:
+            code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+        out, err = capsys.readouterr()
+        return CliResult(code, out, err)
+
+    return run
