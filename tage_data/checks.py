@@ -32,8 +32,7 @@ def _near_duplicate(name: str, known: tuple[str, ...]) -> str | None:
 
 def type_finding(name: str, kind: str, inv: Inventory) -> Finding | None:
     """A finding for a task/argument/modifier type that is not in its inventory, or None."""
-    own = {"task": inv.task_set, "argument": inv.argument_set, "modifier": inv.modifier_set}[kind]
-    if name in own:
+    if name in (inv.argument_set if kind == "argument" else inv.task_set if kind == "task" else inv.modifier_set):
         return None
     if kind == "modifier":
         variant = inv.modifier_variants.get(name) or _near_duplicate(name, inv.modifier_types)
@@ -97,7 +96,6 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
             return False
         return True
 
-    seen_subs: set = set()
     seen_tasks: set = set()
     task_spans = [t.span for t in ins.tasks]
     for ti, t in enumerate(ins.tasks):
@@ -108,14 +106,14 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
             out.append(f)
         if not t.arguments:
             out.append(Finding("", 0, "TG301", f"{label} has no arguments", text=ins.phrase(t.span) if t.span.end < n else ""))
-        if t in seen_subs:
+        key = (t.span.start, t.span.end, t.type)
+        if key in seen_tasks and t in ins.tasks[:ti]:
             out.append(Finding("", 0, "TG302", f"{label} repeats an earlier substructure exactly",
                                fix="delete the repeated substructure"))
-        elif (t.span, t.type) in seen_tasks:
+        elif key in seen_tasks:
             out.append(Finding("", 0, "TG304", f"{label}: task span {t.span} with type {t.type} appears in an earlier substructure too",
                                fix="fine when one verb governs two object sets; otherwise merge the substructures"))
-        seen_subs.add(t)
-        seen_tasks.add((t.span, t.type))
+        seen_tasks.add(key)
         seen_args: set = set()
         for ai, a in enumerate(t.arguments):
             alabel = f"{label}, argument {ai + 1} ({a.type})"
@@ -123,10 +121,11 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
             if (f := type_finding(a.type, "argument", inv)) is not None:
                 f.message = f"{alabel}: {f.message}"
                 out.append(f)
-            if (a.span, a.type) in seen_args:
+            akey = (a.span.start, a.span.end, a.type)
+            if akey in seen_args:
                 out.append(Finding("", 0, "TG303", f"{alabel} repeats an argument of the same task",
                                    fix="delete the repeated argument"))
-            seen_args.add((a.span, a.type))
+            seen_args.add(akey)
             for bj in range(ai):
                 b = t.arguments[bj]
                 if b.span != a.span and b.span.overlaps(a.span):

@@ -105,17 +105,14 @@ class Inventory:
         folded = {n.lower(): n for n in names}
         return folded.get(name.lower())
 
-    @property
-    def task_set(self) -> frozenset[str]:
-        return frozenset(self.task_types)
+    task_set: frozenset[str] = frozenset()
+    argument_set: frozenset[str] = frozenset()
+    modifier_set: frozenset[str] = frozenset()
 
-    @property
-    def argument_set(self) -> frozenset[str]:
-        return frozenset(self.argument_types)
-
-    @property
-    def modifier_set(self) -> frozenset[str]:
-        return frozenset(self.modifier_types)
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "task_set", frozenset(self.task_types))
+        object.__setattr__(self, "argument_set", frozenset(self.argument_types))
+        object.__setattr__(self, "modifier_set", frozenset(self.modifier_types))
 
 
 @cache

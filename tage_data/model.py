@@ -18,11 +18,13 @@ convention), so coreference is just an argument whose span lies elsewhere in the
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 from datetime import datetime
 from enum import Enum
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 
 class Status(str, Enum):
@@ -32,21 +34,33 @@ class Status(str, Enum):
     needs_review = "needs_review"
 
 
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+class _Value:
+    """Immutable value objects of the task and grounding layers.
+
+    They are slotted stdlib dataclasses rather than pydantic models because an instruction holds a dozen
+    of them: pydantic still validates them as fields of :class:`Instruction` (types, ``ge=0``, extra keys
+    forbidden), at a third of the cost of nested models, which keeps corpus reading fast.
+    """
+
+    __slots__ = ()
+    __pydantic_config__ = ConfigDict(extra="forbid")
+
+    def model_copy(self, *, update: dict[str, Any] | None = None):
+        return dataclasses.replace(self, **(update or {}))
 
 
-class Span(_Frozen):
+@dataclass(frozen=True, slots=True)
+class Span(_Value):
     """Inclusive token range ``[start, end]``."""
 
-    start: int = Field(ge=0)
-    end: int = Field(ge=0)
+    start: Annotated[int, Field(ge=0)]
+    end: Annotated[int, Field(ge=0)]
 
-    @model_validator(mode="after")
-    def _ordered(self) -> "Span":
+    def __post_init__(self) -> None:
+        if self.start < 0:
+            raise ValueError(f"span start {self.start} is negative")
         if self.end < self.start:
             raise ValueError(f"span end {self.end} is before its start {self.start}")
-        return self
 
     def __len__(self) -> int:
         return self.end - self.start + 1
@@ -61,26 +75,30 @@ class Span(_Frozen):
         return f"{self.start} {self.end}"
 
 
-class Modifier(_Frozen):
+@dataclass(frozen=True, slots=True)
+class Modifier(_Value):
     """A qualifier attached to an argument (e.g. ``-4 4 Relation``: the word ``top`` in "on top of")."""
 
     span: Span
     type: str
 
 
-class Argument(_Frozen):
+@dataclass(frozen=True, slots=True)
+class Argument(_Value):
     span: Span
     type: str
     modifiers: tuple[Modifier, ...] = ()
 
 
-class Task(_Frozen):
+@dataclass(frozen=True, slots=True)
+class Task(_Value):
     span: Span
     type: str
     arguments: tuple[Argument, ...] = ()
 
 
-class GroundingLayer(_Frozen):
+@dataclass(frozen=True, slots=True)
+class GroundingLayer(_Value):
     """One BIO tag per token (``O``, ``B-<class>``, ``I-<class>``) against ``vocabulary``.
 
     ``vocabulary`` names a detector vocabulary in ``schemas/vocabularies`` as ``name@version``.
@@ -88,6 +106,10 @@ class GroundingLayer(_Frozen):
 
     vocabulary: str
     tags: tuple[str, ...]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
 
 
 class Provenance(_Frozen):

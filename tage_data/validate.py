@@ -7,7 +7,6 @@ checks across instructions (duplicates, conflicting annotations, test leakage).
 
 from __future__ import annotations
 
-import hashlib
 import re
 from collections import Counter
 from collections.abc import Iterable, Iterator
@@ -31,16 +30,13 @@ def normalise_text(text: str) -> str:
     return " ".join(_PUNCT.sub(" ", text.lower()).split())
 
 
-def _digest(s: str) -> bytes:
-    return hashlib.blake2b(s.encode(), digest_size=12).digest()
-
-
 @dataclass
 class ValidationOptions:
     unusual_arguments: bool = False  # TG205 warnings (opt-in: the paper's table is not exhaustive)
     select: frozenset[str] = frozenset()  # only these codes (prefixes allowed), if given
     ignore: frozenset[str] = frozenset()  # drop these codes (prefixes allowed)
     test_splits: frozenset[str] = frozenset({"test"})
+    cross_checks: bool = True  # TG801-TG804 need a small hash per instruction; off, memory is flat
 
     def keep(self, code: str) -> bool:
         if self.select and not any(code.startswith(s) for s in self.select):
@@ -64,62 +60,61 @@ class ValidationSummary:
             self.warnings += 1
 
 
-@dataclass
-class _Seen:
-    file: str
-    line: int
-    split: str | None
-    annotation: bytes
-
-
 class _CrossChecks:
-    """Duplicates within a split, identical inputs annotated differently, test inputs seen elsewhere."""
+    """Duplicates within a split, identical inputs annotated differently, test inputs seen elsewhere.
+
+    Only in-process hashes are kept (a few dozen bytes per instruction), so memory grows slowly.
+    """
 
     def __init__(self, test_splits: frozenset[str]):
-        self.first: dict[bytes, _Seen] = {}
-        self.splits: dict[bytes, set[str | None]] = {}
-        self.reported_leak: set[bytes] = set()
-        self.ids: dict[str, tuple[str, int]] = {}
+        self.files: list[str] = []
+        self.first: dict[int, tuple[int, int, str | None, int]] = {}  # text -> (file, line, split, annotation)
+        self.splits: dict[int, frozenset] = {}  # only for texts seen in more than one split
+        self.reported_leak: set[int] = set()
+        self.ids: dict[int, tuple[int, int]] = {}
         self.test_splits = test_splits
 
-    def add(self, text: str, split: str | None, annotation: bytes, file: str, line: int, ident: str | None) -> list[Finding]:
+    def _file(self, file: str) -> int:
+        if not self.files or self.files[-1] != file:
+            self.files.append(file)
+        return len(self.files) - 1
+
+    def add(self, text: str, split: str | None, annotation: int, file: str, line: int, ident: str | None) -> list[Finding]:
         out: list[Finding] = []
+        fi = self._file(file)
         if ident is not None:
-            if ident in self.ids:
-                f0, l0 = self.ids[ident]
-                out.append(Finding(file, line, "TG804", f"id {ident!r} was already used at {f0}:{l0}",
+            h = hash(ident)
+            seen_id = self.ids.get(h)
+            if seen_id is not None:
+                out.append(Finding(file, line, "TG804", f"id {ident!r} was already used at {self.files[seen_id[0]]}:{seen_id[1]}",
                                    text=ident, fix="ids must be unique in a corpus"))
             else:
-                self.ids[ident] = (file, line)
-        key = _digest(normalise_text(text))
+                self.ids[h] = (fi, line)
+        key = hash(normalise_text(text))
         seen = self.first.get(key)
         if seen is None:
-            self.first[key] = _Seen(file, line, split, annotation)
-            self.splits[key] = {split}
+            self.first[key] = (fi, line, split, annotation)
             return out
-        where = f"{seen.file}:{seen.line}"
-        if seen.annotation != annotation:
+        s_file, s_line, s_split, s_annotation = seen
+        where = f"{self.files[s_file]}:{s_line}"
+        if s_annotation != annotation:
             out.append(Finding(file, line, "TG802", f"same input as {where}, annotated differently", text=text[:60],
                                fix="make the annotations agree, or drop one"))
-        elif split == seen.split:
+        elif split == s_split:
             out.append(Finding(file, line, "TG801", f"same input as {where} in split {split!r}", text=text[:60],
                                fix="drop the duplicate"))
-        splits = self.splits[key]
-        if split not in splits:
-            splits.add(split)
-        if key not in self.reported_leak and any(s in self.test_splits for s in splits) and any(s not in self.test_splits for s in splits):
+        splits = self.splits.get(key, frozenset({s_split})) | {split}
+        if len(splits) > 1:
+            self.splits[key] = splits
+        if key not in self.reported_leak and splits & self.test_splits and splits - self.test_splits:
             self.reported_leak.add(key)
             out.append(Finding(file, line, "TG803", f"input occurs in splits {sorted(map(str, splits))} (also {where})",
                                text=text[:60], fix="keep test inputs out of train and dev (tage split handles this)"))
         return out
 
 
-def _annotation_key(ins: Instruction) -> bytes:
-    parts = [repr([(t.span.start, t.span.end, t.type, [(a.span.start, a.span.end, a.type,
-                                                        [(m.span.start, m.span.end, m.type) for m in a.modifiers])
-                                                       for a in t.arguments]) for t in ins.tasks])]
-    parts += [f"{g.vocabulary}:{' '.join(g.tags)}" for g in sorted(ins.grounding, key=lambda g: g.vocabulary)]
-    return _digest("\n".join(parts))
+def _annotation_key(ins: Instruction) -> int:
+    return hash((ins.tasks, ins.grounding))
 
 
 def _is_csv(path: Path) -> bool:
@@ -197,7 +192,8 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
                     found = list(a.findings)
                     if options.unusual_arguments:
                         found += [_at(f, str(file), row.line, a.instruction.id) for f in unusual_argument_findings(a.instruction, inv)]
-                    found += cross.add(row.input, split, _annotation_key(a.instruction), str(file), row.line, None)
+                    if options.cross_checks:
+                        found += cross.add(row.input, split, _annotation_key(a.instruction), str(file), row.line, None)
                     yield from emit(found)
                 yield from emit(Finding(str(p.file), p.line, p.code, p.message, p.severity, p.text, p.fix) for p in problems)
                 continue
@@ -230,4 +226,5 @@ def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossCh
             for f in found:
                 _at(f, str(file), lineno, ins.id)
             yield from found
-            yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id)
+            if options.cross_checks:
+                yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id)

@@ -6,10 +6,16 @@ from tage_data.model import Instruction, Span, tokenize
 
 def test_span_order_and_bounds():
     assert len(Span(start=2, end=4)) == 3
-    with pytest.raises(ValidationError):
+    with pytest.raises(ValueError):
         Span(start=3, end=2)
-    with pytest.raises(ValidationError):
+    with pytest.raises(ValueError):
         Span(start=-1, end=2)
+    with pytest.raises(ValidationError, match="before its start"):
+        Instruction.model_validate({"id": "a", "text": "go", "tokens": ["go"],
+                                    "tasks": [{"span": {"start": 1, "end": 0}, "type": "Motion"}]})
+    with pytest.raises(ValidationError):
+        Instruction.model_validate({"id": "a", "text": "go", "tokens": ["go"],
+                                    "tasks": [{"span": {"start": 0, "end": 0}, "type": "Motion", "colour": 1}]})
 
 
 def test_tokens_may_not_hold_whitespace():

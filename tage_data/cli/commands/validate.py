@@ -17,23 +17,33 @@ def _codes(value: str | None) -> frozenset[str]:
 
 @app.command()
 def validate(
-    paths: Annotated[list[Path], typer.Argument(help="Corpus folders, .jsonl files, release CSVs or release folders.")],
+    paths: Annotated[list[Path] | None, typer.Argument(help="Corpus folders, .jsonl files, release CSVs or release folders.")] = None,
     format: Annotated[str, typer.Option("--format", "-f", help="text or json (one JSON object per finding).")] = "text",
     select: Annotated[str | None, typer.Option(help="Only these codes or code prefixes, comma-separated (e.g. TG1,TG508).")] = None,
     ignore: Annotated[str | None, typer.Option(help="Drop these codes or prefixes, comma-separated.")] = None,
     unusual_arguments: Annotated[bool, typer.Option(help="Also warn about argument types the paper does not list for a task type (TG205).")] = False,
     errors_only: Annotated[bool, typer.Option("--errors-only", help="Print errors, not warnings.")] = False,
+    cross_checks: Annotated[bool, typer.Option("--cross/--no-cross", help="Checks across instructions (duplicates, "
+                                               "conflicting annotations, test leakage); off keeps memory flat.")] = True,
+    list_codes: Annotated[bool, typer.Option("--list-codes", help="Print every finding code and exit.")] = False,
 ) -> None:
     """Check corpora strictly. Exit 0 when clean, 1 when errors were found, 2 on unusable input."""
     from ...findings import CODES
     from ...validate import ValidationOptions, ValidationSummary, validate_paths
 
+    if list_codes:
+        for code, (severity, what) in CODES.items():
+            sys.stdout.write(f"{code}  {severity:<7}  {what}\n")
+        raise typer.Exit(0)
     if format not in ("text", "json"):
         msg.fail(f"unknown --format {format!r}", fix="use --format text or --format json")
     for code in _codes(select) | _codes(ignore):
         if not any(c.startswith(code) for c in CODES):
             msg.fail(f"no finding code starts with {code!r}", fix="see the code table in README.md")
-    options = ValidationOptions(unusual_arguments=unusual_arguments, select=_codes(select), ignore=_codes(ignore))
+    if not paths:
+        msg.fail("nothing to validate", fix="give one or more corpus folders, .jsonl or .csv files")
+    options = ValidationOptions(unusual_arguments=unusual_arguments, select=_codes(select), ignore=_codes(ignore),
+                                cross_checks=cross_checks)
     summary = ValidationSummary()
     out = sys.stdout
     for f in validate_paths(paths, options, summary):
