@@ -89,62 +89,72 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
     if not ins.tasks and ins.status.value in ("done", "needs_review"):
         out.append(Finding("", 0, "TG603", f"instruction is marked {ins.status.value} but has no tasks"))
 
-    def span_range(span, what: str) -> bool:
-        if span.end >= n:
-            out.append(Finding("", 0, "TG112", f"{what} span {span} is outside the {n} tokens (0..{n - 1})",
-                               text=str(span), fix="spans are 0-based and inclusive"))
-            return False
-        return True
+    def out_of_range(span, what: str) -> None:
+        out.append(Finding("", 0, "TG112", f"{what} span {span} is outside the {n} tokens (0..{n - 1})",
+                           text=str(span), fix="spans are 0-based and inclusive"))
 
+    def typed(f: Finding, where: str) -> None:
+        f.message = f"{where}: {f.message}"
+        out.append(f)
+
+    tasks_, args_, mods_ = inv.task_set, inv.argument_set, inv.modifier_set
     seen_tasks: set = set()
     task_spans = [t.span for t in ins.tasks]
+    # Labels ("task 2 (Placing), argument 1 (Theme)") are built only when a finding needs them: most
+    # instructions are clean, and this loop is the validator's hot path.
     for ti, t in enumerate(ins.tasks):
-        label = f"task {ti + 1} ({t.type})"
-        span_range(t.span, label)
-        if (f := type_finding(t.type, "task", inv)) is not None:
-            f.message = f"{label}: {f.message}"
-            out.append(f)
+        tlabel = lambda: f"task {ti + 1} ({t.type})"  # noqa: E731
+        tspan = t.span
+        if tspan.end >= n:
+            out_of_range(tspan, tlabel())
+        if t.type not in tasks_:
+            typed(type_finding(t.type, "task", inv), tlabel())
         if not t.arguments:
-            out.append(Finding("", 0, "TG301", f"{label} has no arguments", text=ins.phrase(t.span) if t.span.end < n else ""))
-        key = (t.span.start, t.span.end, t.type)
-        if key in seen_tasks and t in ins.tasks[:ti]:
-            out.append(Finding("", 0, "TG302", f"{label} repeats an earlier substructure exactly",
-                               fix="delete the repeated substructure"))
-        elif key in seen_tasks:
-            out.append(Finding("", 0, "TG304", f"{label}: task span {t.span} with type {t.type} appears in an earlier substructure too",
-                               fix="fine when one verb governs two object sets; otherwise merge the substructures"))
+            out.append(Finding("", 0, "TG301", f"{tlabel()} has no arguments", text=ins.phrase(tspan) if tspan.end < n else ""))
+        key = (tspan.start, tspan.end, t.type)
+        if key in seen_tasks:
+            if t in ins.tasks[:ti]:
+                out.append(Finding("", 0, "TG302", f"{tlabel()} repeats an earlier substructure exactly",
+                                   fix="delete the repeated substructure"))
+            else:
+                out.append(Finding("", 0, "TG304", f"{tlabel()}: task span {tspan} with type {t.type} appears in an "
+                                   "earlier substructure too",
+                                   fix="fine when one verb governs two object sets; otherwise merge the substructures"))
         seen_tasks.add(key)
         seen_args: set = set()
-        for ai, a in enumerate(t.arguments):
-            alabel = f"{label}, argument {ai + 1} ({a.type})"
-            in_range = span_range(a.span, alabel)
-            if (f := type_finding(a.type, "argument", inv)) is not None:
-                f.message = f"{alabel}: {f.message}"
-                out.append(f)
-            akey = (a.span.start, a.span.end, a.type)
+        args = t.arguments
+        for ai, a in enumerate(args):
+            alabel = lambda: f"{tlabel()}, argument {ai + 1} ({a.type})"  # noqa: E731
+            aspan = a.span
+            in_range = aspan.end < n
+            if not in_range:
+                out_of_range(aspan, alabel())
+            if a.type not in args_:
+                typed(type_finding(a.type, "argument", inv), alabel())
+            akey = (aspan.start, aspan.end, a.type)
             if akey in seen_args:
-                out.append(Finding("", 0, "TG303", f"{alabel} repeats an argument of the same task",
+                out.append(Finding("", 0, "TG303", f"{alabel()} repeats an argument of the same task",
                                    fix="delete the repeated argument"))
             seen_args.add(akey)
             for bj in range(ai):
-                b = t.arguments[bj]
-                if b.span != a.span and b.span.overlaps(a.span):
-                    out.append(Finding("", 0, "TG305", f"{alabel} overlaps argument {bj + 1} ({b.type}): {a.span} vs {b.span}",
-                                       text=ins.phrase(a.span) if in_range else ""))
-            if a.span.overlaps(t.span):
-                out.append(Finding("", 0, "TG306", f"{alabel} overlaps its task's span {t.span}",
-                                   text=ins.phrase(a.span) if in_range else ""))
+                b = args[bj].span
+                if b.start <= aspan.end and aspan.start <= b.end and b != aspan:
+                    out.append(Finding("", 0, "TG305", f"{alabel()} overlaps argument {bj + 1} ({args[bj].type}): {aspan} vs {b}",
+                                       text=ins.phrase(aspan) if in_range else ""))
+            if tspan.start <= aspan.end and aspan.start <= tspan.end:
+                out.append(Finding("", 0, "TG306", f"{alabel()} overlaps its task's span {tspan}",
+                                   text=ins.phrase(aspan) if in_range else ""))
             else:
                 for tj, ts in enumerate(task_spans):
-                    if tj != ti and ts.overlaps(a.span):
-                        out.append(Finding("", 0, "TG307", f"{alabel} overlaps the span {ts} of task {tj + 1}",
-                                           text=ins.phrase(a.span) if in_range else ""))
+                    if tj != ti and ts.start <= aspan.end and aspan.start <= ts.end:
+                        out.append(Finding("", 0, "TG307", f"{alabel()} overlaps the span {ts} of task {tj + 1}",
+                                           text=ins.phrase(aspan) if in_range else ""))
                         break
             for m in a.modifiers:
-                span_range(m.span, f"{alabel}, modifier {m.type}")
-                if (f := type_finding(m.type, "modifier", inv)) is not None:
-                    f.message = f"{alabel}: {f.message}"
-                    out.append(f)
+                if m.span.end >= n:
+                    out_of_range(m.span, f"{alabel()}, modifier {m.type}")
+                if m.type not in mods_:
+                    typed(type_finding(m.type, "modifier", inv), alabel())
 
     seen_vocab: set[str] = set()
     for layer in ins.grounding:

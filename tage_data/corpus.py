@@ -105,17 +105,23 @@ def parse_line(line: str | bytes, file: Path | str, lineno: int) -> Instruction:
                          fix="see the format specification in README.md, or run `tage validate` for every problem") from None
 
 
+def iter_lines(file: Path) -> Iterator[tuple[int, bytes]]:
+    """(1-based line number, line) for every non-blank line of a JSON Lines file."""
+    try:
+        fh = open(file, "rb")
+    except OSError as e:
+        raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
+    with fh:
+        for lineno, line in enumerate(fh, 1):
+            if line.strip():
+                yield lineno, line
+
+
 def iter_records(path: Path | str) -> Iterator[Record]:
     """Stream every instruction of a corpus; raises :class:`InputError` at the first unreadable line."""
     for file in corpus_files(Path(path)):
-        try:
-            fh = open(file, "rb")
-        except OSError as e:
-            raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
-        with fh:
-            for lineno, line in enumerate(fh, 1):
-                if line.strip():
-                    yield Record(parse_line(line, file, lineno), file, lineno)
+        for lineno, line in iter_lines(file):
+            yield Record(parse_line(line, file, lineno), file, lineno)
 
 
 def iter_instructions(path: Path | str) -> Iterator[Instruction]:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .checks import check_instruction, unusual_argument_findings
 from .codecs.release_csv import CsvProblem, read_release_csv
-from .corpus import MANIFEST, corpus_files, load_manifest_or_none, parse_line, sha256_file
+from .corpus import MANIFEST, corpus_files, iter_lines, load_manifest_or_none, parse_line, sha256_file
 from .errors import InputError
 from .findings import Finding
 from .inventory import load_inventory, load_vocabulary
@@ -206,25 +206,18 @@ def _at(f: Finding, file: str, line: int, ident: str | None) -> Finding:
 
 
 def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossChecks, summary: ValidationSummary) -> Iterator[Finding]:
-    try:
-        fh = open(file, "rb")
-    except OSError as e:
-        raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
-    with fh:
-        for lineno, line in enumerate(fh, 1):
-            if not line.strip():
-                continue
-            summary.instructions += 1
-            try:
-                ins = parse_line(line, file, lineno)
-            except InputError as e:
-                yield Finding(str(file), lineno, "TG704", e.message, text=line[:80].decode("utf-8", "replace"), fix=e.fix)
-                continue
-            found = check_instruction(ins, inv)
-            if options.unusual_arguments:
-                found += unusual_argument_findings(ins, inv)
-            for f in found:
-                _at(f, str(file), lineno, ins.id)
-            yield from found
-            if options.cross_checks:
-                yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id)
+    for lineno, line in iter_lines(file):
+        summary.instructions += 1
+        try:
+            ins = parse_line(line, file, lineno)
+        except InputError as e:
+            yield Finding(str(file), lineno, "TG704", e.message, text=line[:80].decode("utf-8", "replace"), fix=e.fix)
+            continue
+        found = check_instruction(ins, inv)
+        if options.unusual_arguments:
+            found += unusual_argument_findings(ins, inv)
+        for f in found:
+            _at(f, str(file), lineno, ins.id)
+        yield from found
+        if options.cross_checks:
+            yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id)
