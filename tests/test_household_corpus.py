@@ -331,3 +331,29 @@ def test_no_sentence_of_the_tage_release(corpus):
     assert len(release) > 1000
     clashes = [ins.text for ins in corpus if _norm(ins.text) in release]
     assert not clashes, clashes
+
+
+def _strip(text: str) -> str:
+    return _norm(text).rstrip(". ")
+
+
+@pytest.mark.shared
+def test_no_sentence_of_alfred_or_huric(corpus):
+    import json
+    import re
+
+    alfred = SHARED / "corpora" / "alfred" / "annotations.jsonl"
+    huric = SHARED / "corpora" / "huric"
+    if not alfred.is_file() or not huric.is_dir():
+        pytest.skip("../shared/corpora/alfred or ../shared/corpora/huric is absent")
+    public: set[str] = set()
+    with open(alfred, encoding="utf-8") as f:
+        for line in f:
+            for ann in json.loads(line)["anns"]:
+                public.update(_strip(s) for s in [*ann["high_descs"], ann["task_desc"]])
+    for path in huric.rglob("*.hrc"):
+        text = path.read_text(encoding="utf-8", errors="replace")
+        public.update(_strip(m) for m in re.findall(r"<sentence>(.*?)</sentence>", text, re.S))
+    assert len(public) > 100_000
+    clashes = [ins.text for ins in corpus if _strip(ins.text) in public]
+    assert not clashes, clashes
