@@ -3,6 +3,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# The CI machine is small and shared: no per-example deadlines, and slow data generation is not a failure.
+settings.register_profile("tage", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("tage")
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
