@@ -76,11 +76,17 @@ class Vocabulary:
     @classmethod
     def from_file(cls, path: Path) -> "Vocabulary":
         data = _load_json(path)
+
+        def strings(c: dict, key: str) -> tuple[str, ...]:
+            value = c.get(key, [])
+            if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+                raise InputError(f"class {c.get('name')!r}: {key!r} must be a list of strings", file=str(path),
+                                 fix=f'write "{key}": ["...", "..."]')
+            return tuple(value)
+
         try:
-            classes = tuple(
-                DetectorClass(c["name"], tuple(c.get("lexicon", ())), tuple(c.get("maps_from", ())))
-                for c in data["classes"]
-            )
+            classes = tuple(DetectorClass(c["name"], strings(c, "lexicon"), strings(c, "maps_from"))
+                            for c in data["classes"])
             return cls(name=data["name"], version=str(data["version"]), classes=classes,
                        unknown=data.get("unknown", "unk"), description=data.get("description", ""), path=path)
         except (KeyError, TypeError) as e:

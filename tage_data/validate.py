@@ -18,7 +18,7 @@ from .codecs.release_csv import CsvProblem, read_release_csv
 from .corpus import MANIFEST, corpus_files, iter_lines, load_manifest_or_none, parse_line, sha256_file
 from .errors import InputError
 from .findings import Finding
-from .inventory import load_inventory, load_vocabulary
+from .inventory import Vocabulary, load_inventory, load_vocabulary
 from .model import Instruction
 from .release import analyse_row
 
@@ -37,6 +37,7 @@ class ValidationOptions:
     ignore: frozenset[str] = frozenset()  # drop these codes (prefixes allowed)
     test_splits: frozenset[str] = frozenset({"test"})
     cross_checks: bool = True  # TG801-TG804 need a small hash per instruction; off, memory is flat
+    vocabularies: tuple[Path, ...] = ()  # vocabulary files outside schemas/vocabularies
 
     def keep(self, code: str) -> bool:
         if self.select and not any(code.startswith(s) for s in self.select):
@@ -173,6 +174,16 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
                 summary.add(f)
                 yield f
 
+    extra = {v.key: v for v in map(Vocabulary.from_file, options.vocabularies)}
+
+    def vocab_loader(key: str) -> Vocabulary | None:
+        if key in extra:
+            return extra[key]
+        try:
+            return load_vocabulary(key)
+        except InputError:
+            return None
+
     for target in expand_paths(paths):
         if target.is_dir():
             yield from emit(_manifest_findings(target))
@@ -197,7 +208,7 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
                     yield from emit(found)
                 yield from emit(Finding(str(p.file), p.line, p.code, p.message, p.severity, p.text, p.fix) for p in problems)
                 continue
-            yield from emit(_validate_jsonl(file, inv, options, cross, summary))
+            yield from emit(_validate_jsonl(file, inv, options, cross, summary, vocab_loader))
 
 
 def _at(f: Finding, file: str, line: int, ident: str | None) -> Finding:
@@ -205,7 +216,8 @@ def _at(f: Finding, file: str, line: int, ident: str | None) -> Finding:
     return f
 
 
-def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossChecks, summary: ValidationSummary) -> Iterator[Finding]:
+def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossChecks, summary: ValidationSummary,
+                    vocab_loader) -> Iterator[Finding]:
     for lineno, line in iter_lines(file):
         summary.instructions += 1
         try:
@@ -213,7 +225,7 @@ def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossCh
         except InputError as e:
             yield Finding(str(file), lineno, "TG704", e.message, text=line[:80].decode("utf-8", "replace"), fix=e.fix)
             continue
-        found = check_instruction(ins, inv)
+        found = check_instruction(ins, inv, vocab_loader)
         if options.unusual_arguments:
             found += unusual_argument_findings(ins, inv)
         for f in found:

@@ -161,3 +161,14 @@ def test_select_and_ignore(tmp_path, tage):
     assert {json.loads(x)["code"] for x in r.out.splitlines()} == {"TG101"}
     r = tage("validate", p, "--format", "json", "--select", "TG102")
     assert {json.loads(x)["code"] for x in r.out.splitlines()} == {"TG102"}
+
+
+def test_vocabulary_given_as_a_file(tmp_path, tage):
+    vocab = tmp_path / "kitchen.json"
+    vocab.write_text(json.dumps({"name": "kitchen", "version": "2", "classes": [{"name": "mug", "lexicon": ["cup"]}]}))
+    p = jsonl(tmp_path, [ins(grounding=(GroundingLayer(vocabulary="kitchen@2", tags=("O", "O", "B-mug", "O", "O", "O")),))])
+    assert "TG405" in {json.loads(x)["code"] for x in tage("validate", p, "--format", "json").out.splitlines()}
+    assert tage("validate", p, "--vocabulary", vocab).code == 0
+    vocab.write_text(json.dumps({"name": "kitchen", "version": "2", "classes": [{"name": "mug", "lexicon": "cup"}]}))
+    r = tage("validate", p, "--vocabulary", vocab)
+    assert r.code == 2 and "list of strings" in r.err

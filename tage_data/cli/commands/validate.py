@@ -25,6 +25,8 @@ def validate(
     errors_only: Annotated[bool, typer.Option("--errors-only", help="Print errors, not warnings.")] = False,
     cross_checks: Annotated[bool, typer.Option("--cross/--no-cross", help="Checks across instructions (duplicates, "
                                                "conflicting annotations, test leakage); off keeps memory flat.")] = True,
+    vocabulary: Annotated[list[Path] | None, typer.Option("--vocabulary", help="A detector vocabulary file outside "
+                                                      "schemas/vocabularies (repeatable).")] = None,
     list_codes: Annotated[bool, typer.Option("--list-codes", help="Print every finding code and exit.")] = False,
 ) -> None:
     """Check corpora strictly. Exit 0 when clean, 1 when errors were found, 2 on unusable input."""
@@ -43,7 +45,7 @@ def validate(
     if not paths:
         msg.fail("nothing to validate", fix="give one or more corpus folders, .jsonl or .csv files")
     options = ValidationOptions(unusual_arguments=unusual_arguments, select=_codes(select), ignore=_codes(ignore),
-                                cross_checks=cross_checks)
+                                cross_checks=cross_checks, vocabularies=tuple(vocabulary or ()))
     summary = ValidationSummary()
     out = sys.stdout
     for f in validate_paths(paths, options, summary):
