@@ -1,0 +1,711 @@
+"""HuRIC 2.1 -> tagE.
+
+Each ``.hrc`` file holds one command. Its frames become tagE tasks and its frame elements arguments,
+through the mapping in ``schemas/mappings/huric.json`` (data, not code). Arguments are either HuRIC's whole
+constituents (``spans="huric"``) or trimmed to the tagE convention (``spans="tage"``): the noun phrase
+around the semantic head without determiner, with a spatial word such as "left" in "to the left of the tv"
+kept as a modifier. The semantic map and the gold lexical groundings give a grounding layer, with the
+entity types mapped onto a detector vocabulary by a mapping file, or kept as their own vocabulary.
+
+The HuRIC side of every instruction (file, example id, subset, language, the original frames with 0-based
+token indices, the semantic map and the groundings) is kept in ``provenance.extra``: a downstream grounder
+needs the map, and an auditor the original annotation.
+
+A file that is unsafe or broken is reported by name and line; the rest of the corpus still converts.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..corpus import iter_instructions, write_corpus
+from ..errors import InputError
+from ..grounding import tags_from_chunks
+from ..inventory import load_vocabulary, schemas_dir
+from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Status, Task
+from .huric_readme import ReadmeTables, read_readme_tables
+from .huric_xml import Frame, FrameElement, HuricExample, HuricFileError, Token, read_hrc
+
+CORPUS = "huric-2.1"
+OWN_VOCABULARY = "huric-types"
+SPAN_MODES = ("tage", "huric")
+
+
+# ----------------------------------------------------------------------------------------------- mapping
+
+@dataclass(frozen=True)
+class ElementRule:
+    """Where one HuRIC frame element goes: ``type`` normally, ``room`` when its head is a room,
+    ``if_present[X]`` when the frame also has an element named X. ``None`` everywhere: no tagE slot."""
+
+    type: str | None
+    room: str | None = None
+    if_present: tuple[tuple[str, str], ...] = ()
+
+    @classmethod
+    def parse(cls, value: Any, where: str) -> "ElementRule":
+        if value is None or isinstance(value, str):
+            return cls(value)
+        if isinstance(value, dict) and "type" in value:
+            return cls(value["type"], value.get("room"), tuple((value.get("if_present") or {}).items()))
+        raise InputError(f"{where}: an element rule is null, a type name, or {{'type': ..., 'room': ..., "
+                         f"'if_present': {{...}}}}, not {value!r}")
+
+
+@dataclass(frozen=True)
+class FrameRule:
+    task: str | None
+    elements: dict[str, ElementRule]
+    when_element: tuple[tuple[str, "FrameRule"], ...] = ()
+    approximate: bool = False
+
+
+@dataclass(frozen=True)
+class LanguageRules:
+    rooms: frozenset[str]
+    spatial_words: dict[str, str]
+    pronouns: frozenset[str]
+    noun: frozenset[str]
+    nominal_modifier: frozenset[str]
+    determiner: frozenset[str]
+    preposition: frozenset[str]
+    pronoun_pos: frozenset[str]
+    head_final: bool
+
+
+@dataclass(frozen=True)
+class HuricMapping:
+    frames: dict[str, FrameRule]
+    elements: dict[str, ElementRule]
+    languages: dict[str, LanguageRules]
+    path: Path | None = None
+
+    def rule_for(self, frame: Frame) -> tuple[FrameRule | None, str | None]:
+        """The frame's rule (after a ``when_element`` switch) and the tagE task type, or (None, None)."""
+        rule = self.frames.get(frame.name)
+        if rule is None:
+            return None, None
+        names = {e.name for e in frame.elements}
+        for element, variant in rule.when_element:
+            if element in names:
+                merged = {**rule.elements, **variant.elements}
+                return FrameRule(variant.task, merged, (), rule.approximate), variant.task
+        return rule, rule.task
+
+    def element_type(self, frame_rule: FrameRule | None, element: str, frame_elements: set[str],
+                     is_room: bool) -> str | None:
+        rule = (frame_rule.elements.get(element) if frame_rule else None) or self.elements.get(element)
+        if rule is None:
+            return None
+        for other, target in rule.if_present:
+            if other in frame_elements:
+                return target
+        if is_room and rule.room:
+            return rule.room
+        return rule.type
+
+    def language(self, lang: str) -> LanguageRules:
+        if lang not in self.languages:
+            known = ", ".join(sorted(self.languages))
+            raise InputError(f"the HuRIC mapping has no rules for language {lang!r}", file=str(self.path),
+                             fix=f"add {lang!r} to 'pos', 'rooms', 'spatial_words' and 'pronouns' (known: {known})")
+        return self.languages[lang]
+
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError("mapping file not found", file=str(path)) from None
+    except json.JSONDecodeError as e:
+        raise InputError(f"invalid JSON: {e.msg}", file=str(path), line=e.lineno) from None
+
+
+def load_mapping(path: Path | None = None) -> HuricMapping:
+    path = Path(path) if path else schemas_dir() / "mappings" / "huric.json"
+    data = _read_json(path)
+    try:
+        def frame_rule(name: str, spec: dict) -> FrameRule:
+            elements = {k: ElementRule.parse(v, f"{path}: frame {name}, element {k}")
+                        for k, v in (spec.get("elements") or {}).items()}
+            variants = tuple((el, frame_rule(f"{name}/{el}", v)) for el, v in (spec.get("when_element") or {}).items())
+            return FrameRule(spec.get("task"), elements, variants, bool(spec.get("approximate")))
+
+        frames = {name: frame_rule(name, spec) for name, spec in data["frames"].items()}
+        elements = {k: ElementRule.parse(v, f"{path}: element {k}") for k, v in data["elements"].items()}
+        languages = {}
+        for lang, pos in data["pos"].items():
+            languages[lang] = LanguageRules(
+                rooms=frozenset(w.lower() for w in data.get("rooms", {}).get(lang, ())),
+                spatial_words={w.lower(): t for w, t in data.get("spatial_words", {}).get(lang, {}).items()},
+                pronouns=frozenset(w.lower() for w in data.get("pronouns", {}).get(lang, ())),
+                noun=frozenset(pos["noun"]), nominal_modifier=frozenset(pos["nominal_modifier"]),
+                determiner=frozenset(pos["determiner"]), preposition=frozenset(pos["preposition"]),
+                pronoun_pos=frozenset(pos["pronoun"]), head_final=bool(pos["head_final"]))
+    except (KeyError, TypeError, AttributeError) as e:
+        raise InputError(f"not a HuRIC mapping file (missing or malformed {e})", file=str(path),
+                         fix="see schemas/mappings/huric.json for the layout") from None
+    return HuricMapping(frames, elements, languages, path)
+
+
+@dataclass(frozen=True)
+class TypeMap:
+    """HuRIC entity types onto a detector vocabulary (``vocabulary`` None: the types are the vocabulary)."""
+
+    vocabulary: str
+    types: dict[str, str | None]  # normalised type name -> class (None: no class)
+    own: bool = False
+
+    @staticmethod
+    def normalise(name: str) -> str:
+        return name.replace("_", "").replace(" ", "").lower()
+
+    def label(self, entity_type: str) -> tuple[str | None, str]:
+        """(class or None, why not) for an entity type."""
+        if not entity_type:
+            return None, "entity has no type"
+        if self.own:
+            return entity_type, ""
+        key = self.normalise(entity_type)
+        if key not in self.types:
+            return None, "type not in the type map"
+        cls = self.types[key]
+        return (cls, "") if cls else (None, "type mapped to no class")
+
+
+def load_type_map(vocabulary: str, path: Path | None = None) -> TypeMap:
+    """The type map for ``vocabulary``: ``huric-types`` keeps the semantic-map types as classes; otherwise
+    ``path`` or ``schemas/mappings/huric-types-<vocabulary name>.json``."""
+    if vocabulary.split("@", 1)[0] == OWN_VOCABULARY and path is None:
+        vocab = load_vocabulary(vocabulary)
+        return TypeMap(vocab.key, {}, own=True)
+    vocab = load_vocabulary(vocabulary)
+    path = Path(path) if path else schemas_dir() / "mappings" / f"huric-types-{vocab.name}.json"
+    data = _read_json(path)
+    if not isinstance(data.get("types"), dict):
+        raise InputError("not a type map (no 'types' object)", file=str(path),
+                         fix='a type map is {"vocabulary": "name@version", "types": {"Television": "tv", ...}}')
+    named = data.get("vocabulary")
+    if named and load_vocabulary(named).key != vocab.key:
+        raise InputError(f"type map is for {named}, not {vocab.key}", file=str(path))
+    types: dict[str, str | None] = {}
+    for t, cls in data["types"].items():
+        if cls is not None and cls not in vocab:
+            raise InputError(f"type {t!r} maps to {cls!r}, which is not a class of {vocab.key}", file=str(path),
+                             fix=f"use a class of {vocab.key} or null")
+        types[TypeMap.normalise(t)] = cls
+    return TypeMap(vocab.key, types)
+
+
+# ----------------------------------------------------------------------------------------------- options & report
+
+@dataclass(frozen=True)
+class HuricOptions:
+    spans: str = "tage"  # "tage" or "huric"
+    keep_unmapped: bool = False
+    resolve_pronouns: bool = False
+    vocabulary: str | None = "tage-release@1"  # None: no grounding layer; "huric-types": the map's own types
+    type_map: Path | None = None
+    mapping: Path | None = None
+    languages: tuple[str, ...] = ()  # empty: every language found
+
+
+@dataclass
+class FileProblem:
+    file: str
+    line: int | None
+    message: str
+    fix: str | None = None
+
+    def __str__(self) -> str:
+        where = f"{self.file}:{self.line}" if self.line else self.file
+        return f"{where}: {self.message}" + (f" (fix: {self.fix})" if self.fix else "")
+
+
+@dataclass
+class HuricReport:
+    files: int = 0
+    converted: int = 0
+    problems: list[FileProblem] = field(default_factory=list)
+    examples: Counter = field(default_factory=Counter)  # language -> examples converted
+    frames_mapped: Counter = field(default_factory=Counter)  # (huric frame, task type) -> n
+    frames_unmapped: Counter = field(default_factory=Counter)  # huric frame -> n (dropped or kept)
+    elements_mapped: Counter = field(default_factory=Counter)  # (huric element, argument type) -> n
+    elements_unmapped: Counter = field(default_factory=Counter)  # huric element -> n (dropped or kept)
+    anomalies: Counter = field(default_factory=Counter)  # what -> n
+    pronouns: Counter = field(default_factory=Counter)  # resolved by grounding / by position / unresolved
+    grounding: Counter = field(default_factory=Counter)  # tagged, and why not
+    unmapped_types: Counter = field(default_factory=Counter)  # entity type -> n (grounded token, no class)
+    status: Counter = field(default_factory=Counter)
+    comparison: "ReadmeComparison | None" = None
+
+    def as_dict(self) -> dict:
+        def keyed(c: Counter) -> dict:
+            return {" -> ".join(k) if isinstance(k, tuple) else k: v for k, v in sorted(c.items())}
+        return {
+            "files": self.files, "converted": self.converted,
+            "problems": [p.__dict__ for p in self.problems],
+            "examples": dict(self.examples), "status": dict(self.status),
+            "frames_mapped": keyed(self.frames_mapped), "frames_unmapped": keyed(self.frames_unmapped),
+            "elements_mapped": keyed(self.elements_mapped), "elements_unmapped": keyed(self.elements_unmapped),
+            "anomalies": keyed(self.anomalies), "pronouns": keyed(self.pronouns),
+            "grounding": keyed(self.grounding), "unmapped_entity_types": keyed(self.unmapped_types),
+            "readme_comparison": self.comparison.as_dict() if self.comparison else None,
+        }
+
+
+# ----------------------------------------------------------------------------------------------- spans
+
+@dataclass
+class _Sentence:
+    """The tokens of one command with the language's POS classes, indexed 0-based."""
+
+    tokens: tuple[Token, ...]
+    rules: LanguageRules
+    index_of: dict[int, int]  # HuRIC token id -> 0-based index
+
+    def pos(self, i: int) -> str:
+        return self.tokens[i].pos
+
+    def word(self, i: int) -> str:
+        return self.tokens[i].surface.lower()
+
+    def lemma(self, i: int) -> str:
+        return self.tokens[i].lemma.lower()
+
+    def is_noun(self, i: int) -> bool:
+        return self.pos(i) in self.rules.noun
+
+    def is_pronoun(self, i: int) -> bool:
+        return self.word(i) in self.rules.pronouns and (self.pos(i) in self.rules.pronoun_pos or not self.rules.pronoun_pos)
+
+    def is_room(self, i: int) -> bool:
+        return self.word(i) in self.rules.rooms or self.lemma(i) in self.rules.rooms
+
+
+def _element_indices(sent: _Sentence, fe: FrameElement) -> list[int]:
+    return sorted(sent.index_of[t] for t in fe.token_ids)
+
+
+def find_head(sent: _Sentence, fe: FrameElement, anomalies: Counter) -> int:
+    """The 0-based semantic head of an element: HuRIC's own when it lies inside the element, else the head
+    noun of the first noun run (its last noun in a head-final language like English, its first in Italian),
+    else a pronoun, else the last content word."""
+    idx = _element_indices(sent, fe)
+    if fe.head is not None:
+        h = sent.index_of.get(fe.head)
+        if h is not None and h in idx:
+            return h
+        anomalies["semanticHead outside its element (head re-derived)"] += 1
+    else:
+        anomalies["element without semanticHead (head derived)"] += 1
+    run: list[int] = []
+    for i in idx:
+        if sent.is_noun(i):
+            if run and i != run[-1] + 1:
+                break
+            run.append(i)
+        elif run:
+            break
+    if run:
+        return run[-1] if sent.rules.head_final else run[0]
+    for i in idx:
+        if sent.pos(i) in sent.rules.pronoun_pos or sent.is_pronoun(i):
+            return i
+    content = [i for i in idx if sent.pos(i) not in sent.rules.determiner | sent.rules.preposition]
+    return (content or idx)[-1]
+
+
+def tage_span(sent: _Sentence, fe: FrameElement, head: int, multiword: list[tuple[str, ...]]) -> Span:
+    """The tagE argument span: the head with its nominal modifiers inside the element, no determiner."""
+    idx = set(_element_indices(sent, fe))
+    if not sent.is_noun(head):
+        return Span(start=head, end=head)
+    mods = sent.rules.nominal_modifier
+    start = end = head
+    while start - 1 in idx and sent.pos(start - 1) in mods:
+        start -= 1
+    if not sent.rules.head_final:  # Italian: adjectives follow the noun ("il libro blu")
+        while end + 1 in idx and sent.pos(end + 1) in mods:
+            end += 1
+    # A multi-word name from the semantic map ("camera da letto", "living room") that covers the head and
+    # lies inside the element widens the span to the whole name.
+    words = [sent.word(i) for i in range(len(sent.tokens))]
+    for name in multiword:
+        n = len(name)
+        for s in range(max(0, head - n + 1), head + 1):
+            if tuple(words[s:s + n]) == name and all(i in idx for i in range(s, s + n)):
+                start, end = min(start, s), max(end, s + n - 1)
+    while start < head and sent.pos(start) in sent.rules.determiner:
+        start += 1
+    return Span(start=start, end=end)
+
+
+def spatial_modifiers(sent: _Sentence, fe: FrameElement, span: Span) -> tuple[Modifier, ...]:
+    """Spatial words before the argument inside the element ("the *left* of", "in *front* of") as modifiers,
+    only when clear: the word is in the language's list and a preposition follows it."""
+    out = []
+    for i in _element_indices(sent, fe):
+        if i >= span.start:
+            break
+        kind = sent.rules.spatial_words.get(sent.word(i))
+        if kind and i + 1 < len(sent.tokens) and sent.pos(i + 1) in sent.rules.preposition:
+            out.append(Modifier(span=Span(start=i, end=i), type=kind))
+    return tuple(out)
+
+
+# ----------------------------------------------------------------------------------------------- conversion
+
+@dataclass
+class _Arg:
+    element: FrameElement
+    type: str
+    span: Span
+    head: int
+    modifiers: tuple[Modifier, ...] = ()
+
+
+def _language_and_subset(rel: Path) -> tuple[str, str | None]:
+    parts = rel.parts
+    lang = parts[0] if len(parts) > 1 else "en"
+    subset = parts[1] if len(parts) > 2 else None
+    return lang, subset
+
+
+def _entity_dict(e) -> dict:
+    d: dict[str, Any] = {"atom": e.atom, "type": e.type}
+    refs = e.attributes.get("lexical_references")
+    if refs:
+        d["lexical_references"] = refs
+    other = {k: (v[0] if len(v) == 1 else v) for k, v in e.attributes.items() if k != "lexical_references"}
+    if other:
+        d["attributes"] = other
+    if e.coordinate:
+        d["coordinate"] = e.coordinate
+    return d
+
+
+def _resolve_pronoun(sent: _Sentence, i: int, role: str, args: list[_Arg], atom_of: dict[int, str],
+                     counts: Counter) -> _Arg | None:
+    """The antecedent of the pronoun at ``i`` (an argument of type ``role``): a non-pronoun argument grounded
+    to the same entity; else the nearest preceding noun argument of the same family (an object for an
+    object, a place for a place: "take the box and inspect *it*", "look at the table and leave the box on
+    *it*"); else the nearest preceding noun argument that is not the agent or recipient."""
+    atom = atom_of.get(i)
+    if atom:
+        for a in args:
+            if a.span.start < i and not sent.is_pronoun(a.head) and atom_of.get(a.head) == atom:
+                counts["resolved through the lexical groundings"] += 1
+                return a
+    before = [a for a in args if a.span.end < i and sent.is_noun(a.head) and a.type not in _NOT_ANTECEDENTS]
+    family = next((f for f in _FAMILIES if role in f), None)
+    same = [a for a in before if family and a.type in family]
+    if same:
+        counts["resolved to the nearest preceding argument of the same kind"] += 1
+        return max(same, key=lambda a: (a.span.end, -len(a.span)))
+    if before:
+        counts["resolved to the nearest preceding noun argument"] += 1
+        return max(before, key=lambda a: (a.span.end, -len(a.span)))
+    counts["left unresolved (no antecedent found)"] += 1
+    return None
+
+
+_NOT_ANTECEDENTS = frozenset({"Agent", "Recipient"})
+_FAMILIES = (frozenset({"Theme", "Device", "Container_portal", "Containing_object", "Cotheme", "Category"}),
+             frozenset({"Goal", "Source", "Area", "coGoal", "coSource"}))
+
+
+def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping: HuricMapping,
+                    type_map: TypeMap | None, report: HuricReport) -> Instruction:
+    lang, subset = _language_and_subset(rel)
+    rules = mapping.language(lang)
+    index_of = {t.id: i for i, t in enumerate(ex.tokens)}
+    sent = _Sentence(ex.tokens, rules, index_of)
+    tokens = tuple("_".join(t.surface.split()) for t in ex.tokens)
+    notes: list[str] = list(ex.warnings)
+    if ex.sentence and ex.sentence.split() != list(tokens):
+        notes.append("the <sentence> differs from the joined tokens; the tokens are used")
+        report.anomalies["sentence differs from its tokens"] += 1
+
+    atoms = {e.atom: e for e in ex.entities}
+    atom_of = {index_of[tid]: atom for tid, atom in ex.groundings}
+    multiword = sorted({tuple(ref.lower().split()) for e in ex.entities
+                        for ref in e.attributes.get("lexical_references", ()) if len(ref.split()) > 1},
+                       key=len, reverse=True)
+
+    tasks: list[Task] = []
+    frames_out: list[dict] = []
+    lost = False
+    all_args: list[_Arg] = []
+    per_task: list[tuple[Task, list[_Arg]]] = []
+    for frame in ex.frames:
+        frame_rule, task_type = mapping.rule_for(frame)
+        lu = sorted(index_of[t] for t in frame.lexical_unit)
+        frame_record = {"frame": frame.name, "lexical_unit": [lu[0], lu[-1]], "elements": []}
+        frames_out.append(frame_record)
+        keep = task_type is not None or options.keep_unmapped
+        if task_type is None:
+            report.frames_unmapped[frame.name] += 1
+            lost = lost or not options.keep_unmapped
+            task_type = frame.name
+        else:
+            report.frames_mapped[(frame.name, task_type)] += 1
+        names = {e.name for e in frame.elements}
+        args: list[_Arg] = []
+        for fe in frame.elements:
+            idx = _element_indices(sent, fe)
+            if idx != list(range(idx[0], idx[-1] + 1)):
+                report.anomalies["element with non-contiguous tokens (gaps filled)"] += 1
+            head = find_head(sent, fe, report.anomalies)
+            frame_record["elements"].append({"element": fe.name, "start": idx[0], "end": idx[-1], "head": head})
+            if not keep:
+                continue
+            arg_type = mapping.element_type(frame_rule, fe.name, names, sent.is_room(head))
+            if arg_type is None:
+                report.elements_unmapped[fe.name] += 1
+                if not options.keep_unmapped:
+                    lost = True
+                    continue
+                arg_type = fe.name
+            else:
+                report.elements_mapped[(fe.name, arg_type)] += 1
+            if options.spans == "tage":
+                span = tage_span(sent, fe, head, multiword)
+                mods = spatial_modifiers(sent, fe, span)
+            else:
+                span, mods = Span(start=idx[0], end=idx[-1]), ()
+            args.append(_Arg(fe, arg_type, span, head, mods))
+        if keep:
+            frame_record["task"] = len(per_task)
+            per_task.append((Task(span=Span(start=lu[0], end=lu[-1]), type=task_type), args))
+            all_args.extend(args)
+
+    if options.resolve_pronouns:
+        for _, args in per_task:
+            for a in args:
+                if len(a.span) == 1 and sent.is_pronoun(a.span.start):
+                    target = _resolve_pronoun(sent, a.span.start, a.type, all_args, atom_of, report.pronouns)
+                    if target is not None:  # the antecedent's span, without its spatial modifiers
+                        a.span, a.head, a.modifiers = target.span, target.head, ()
+
+    for task, args in per_task:
+        arguments = tuple(dict.fromkeys(Argument(span=a.span, type=a.type, modifiers=a.modifiers) for a in args))
+        tasks.append(task.model_copy(update={"arguments": arguments}))
+
+    grounding: tuple[GroundingLayer, ...] = ()
+    if type_map is not None:
+        if ex.groundings:
+            grounding = (_grounding_layer(len(tokens), all_args, atom_of, atoms, type_map, report),)
+        else:
+            report.grounding["instructions without lexicalGroundings (no layer)"] += 1
+
+    if not tasks:
+        status = Status.todo
+        notes.append("no frame has a tagE counterpart: the task layer is empty")
+    elif lost:
+        status = Status.needs_review
+        notes.append("frames or frame elements without a tagE counterpart were dropped")
+    else:
+        status = Status.done
+    report.status[status.value] += 1
+
+    extra: dict[str, Any] = {"language": lang, "subset": subset, "sentence": ex.sentence, "frames": frames_out,
+                             "semantic_map": [_entity_dict(e) for e in ex.entities],
+                             "lexical_groundings": [{"token": index_of[t], "atom": a} for t, a in ex.groundings],
+                             "spans": options.spans}
+    parts = ["huric", lang] + ([subset] if subset else []) + [ex.id]
+    return Instruction(
+        id="/".join(parts), text=" ".join(tokens), tokens=tokens, tasks=tuple(tasks), grounding=grounding,
+        status=status, annotator="huric",
+        provenance=Provenance(corpus=CORPUS, original_id=ex.id, file=rel.as_posix(), extra=extra),
+        notes=tuple(notes))
+
+
+def _grounding_layer(n: int, args: list[_Arg], atom_of: dict[int, str], atoms: dict, type_map: TypeMap,
+                     report: HuricReport) -> GroundingLayer:
+    """Chunks over each argument's grounded head: the run of tokens grounded to the head's entity."""
+    items: list[tuple[Span, str]] = []
+    for a in args:
+        atom = atom_of.get(a.head)
+        if atom is None:
+            inside = {atom_of[i] for i in range(a.span.start, a.span.end + 1) if i in atom_of}
+            atom = inside.pop() if len(inside) == 1 else None
+            if atom is None:
+                report.grounding["arguments with no grounded token"] += 1
+                continue
+        entity = atoms.get(atom)
+        if entity is None:
+            report.grounding["groundings to an atom missing from the semantic map"] += 1
+            continue
+        label, why = type_map.label(entity.type)
+        if label is None:
+            report.grounding[f"arguments whose entity {why}"] += 1
+            report.unmapped_types[entity.type or "(empty)"] += 1
+            continue
+        ids = [i for i in range(a.span.start, a.span.end + 1) if atom_of.get(i) == atom]
+        start = end = ids[0] if a.head not in ids else a.head
+        while start - 1 in ids:
+            start -= 1
+        while end + 1 in ids:
+            end += 1
+        items.append((Span(start=start, end=end), label))
+        report.grounding["arguments grounded"] += 1
+    tags, conflicts = tags_from_chunks(n, items)
+    report.grounding["grounding conflicts (overlapping chunks of different classes)"] += len(conflicts)
+    return GroundingLayer(vocabulary=type_map.vocabulary, tags=tags)
+
+
+# ----------------------------------------------------------------------------------------------- corpus
+
+def hrc_files(folder: Path) -> list[Path]:
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError("not a folder", file=str(folder), fix="pass the HuRIC folder holding en/ and it/")
+    files = sorted(folder.rglob("*.hrc"))
+    if not files:
+        raise InputError("no .hrc files under this folder", file=str(folder),
+                         fix="pass the HuRIC 2.1 folder (holding en/<subset>/*.hrc and it/*.hrc)")
+    return files
+
+
+def iter_huric(folder: Path, options: HuricOptions, report: HuricReport) -> Iterator[Instruction]:
+    """Convert every readable file; a broken one is recorded in ``report.problems`` and skipped."""
+    folder = Path(folder)
+    mapping = load_mapping(options.mapping)
+    type_map = load_type_map(options.vocabulary, options.type_map) if options.vocabulary else None
+    seen: set[str] = set()
+    for path in hrc_files(folder):
+        rel = path.relative_to(folder)
+        lang, _ = _language_and_subset(rel)
+        if options.languages and lang not in options.languages:
+            continue
+        report.files += 1
+        try:
+            ex = read_hrc(path, display=rel.as_posix())
+            ins = convert_example(ex, rel, options, mapping, type_map, report)
+        except HuricFileError as e:
+            report.problems.append(FileProblem(e.file or rel.as_posix(), e.line, e.message, e.fix))
+            continue
+        if ins.id in seen:  # two files with one example id: keep both, told apart by file name
+            ins = ins.model_copy(update={"id": f"{ins.id}~{path.stem}"})
+            report.anomalies["duplicate example id (file name appended)"] += 1
+        seen.add(ins.id)
+        report.converted += 1
+        report.examples[lang] += 1
+        yield ins
+
+
+def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions(),
+                 readme: Path | None = None) -> HuricReport:
+    """Convert a HuRIC folder into a tagE corpus at ``out`` and compare the result with HuRIC's README."""
+    if options.spans not in SPAN_MODES:
+        raise InputError(f"unknown span convention {options.spans!r}", fix="use 'tage' or 'huric'")
+    report = HuricReport()
+    write_corpus(out, iter_huric(folder, options, report), name=CORPUS,
+                 description="HuRIC 2.1 converted to tagE (tage import huric)", license="Apache-2.0",
+                 homepage="https://github.com/crux82/huric")
+    if report.converted == 0:
+        raise InputError("no file could be converted", file=str(folder),
+                         fix="; ".join(str(p) for p in report.problems[:3]) or None)
+    readme = readme or Path(folder) / "README.md"
+    tables = read_readme_tables(readme) if readme.exists() else None
+    report.comparison = compare_with_readme(out, tables)
+    from ..atomic import atomic_write
+
+    with atomic_write(Path(out) / "huric-report.json") as f:
+        json.dump(report.as_dict(), f, indent=2, ensure_ascii=False)
+        f.write("\n")
+    return report
+
+
+# ----------------------------------------------------------------------------------------------- README check
+
+@dataclass
+class Disagreement:
+    what: str  # "examples", "frame", "frame element", "frame types", "predicates"
+    language: str
+    name: str
+    data: int
+    readme: int
+    data_sentences: int | None = None  # for frames: sentences holding the frame, when it differs from instances
+
+    @property
+    def difference(self) -> int:
+        return self.data - self.readme
+
+    def __str__(self) -> str:
+        extra = f" ({self.data_sentences} sentences)" if self.data_sentences is not None else ""
+        name = f" {self.name}" if self.name else ""
+        return (f"{self.language} {self.what}{name}: data {self.data}{extra}, README {self.readme} "
+                f"({self.difference:+d})")
+
+
+@dataclass
+class ReadmeComparison:
+    readme_found: bool
+    checked: int = 0
+    agree: int = 0
+    disagreements: list[Disagreement] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"readme_found": self.readme_found, "checked": self.checked, "agree": self.agree,
+                "disagreements": [{**d.__dict__, "difference": d.difference} for d in self.disagreements]}
+
+
+def count_converted(corpus: Path) -> dict[str, Counter]:
+    """Counts over a converted corpus, read back from each instruction's HuRIC provenance."""
+    c: dict[str, Counter] = {k: Counter() for k in ("examples", "frames", "frame_sentences", "elements")}
+    for ins in iter_instructions(corpus):
+        extra = ins.provenance.extra if ins.provenance else {}
+        lang = extra.get("language")
+        if lang is None:
+            continue
+        c["examples"][lang] += 1
+        names = set()
+        for fr in extra.get("frames", ()):
+            c["frames"][(lang, fr["frame"])] += 1
+            names.add(fr["frame"])
+            for el in fr["elements"]:
+                c["elements"][(lang, fr["frame"], el["element"])] += 1
+        for name in names:
+            c["frame_sentences"][(lang, name)] += 1
+    return c
+
+
+def compare_with_readme(corpus: Path, tables: ReadmeTables | None) -> ReadmeComparison:
+    if tables is None:
+        return ReadmeComparison(readme_found=False)
+    counts = count_converted(corpus)
+    cmp = ReadmeComparison(readme_found=True)
+
+    def check(what: str, lang: str, name: str, data: int, readme: int, sentences: int | None = None) -> None:
+        cmp.checked += 1
+        if data == readme:
+            cmp.agree += 1
+        else:
+            cmp.disagreements.append(Disagreement(what, lang, name, data, readme,
+                                                  sentences if sentences not in (None, data) else None))
+
+    for lang, n in tables.examples.items():
+        check("examples", lang, "", counts["examples"][lang], n)
+    for lang, n in tables.frame_types.items():
+        check("frame types", lang, "", len({f for (lg, f) in counts["frames"] if lg == lang}), n)
+    for lang, n in tables.predicates.items():
+        check("predicates", lang, "", sum(v for (lg, _), v in counts["frames"].items() if lg == lang), n)
+    for (lang, frame), n in sorted(tables.frames.items()):
+        check("frame", lang, frame, counts["frames"][(lang, frame)], n, counts["frame_sentences"][(lang, frame)])
+    for (lang, frame), n in sorted(counts["frames"].items()):  # frames in the data the README does not list
+        if lang in tables.languages and (lang, frame) not in tables.frames:
+            check("frame", lang, frame, n, 0)
+    for key, n in sorted(tables.elements.items()):
+        check("frame element", key[0], f"{key[1]}.{key[2]}", counts["elements"][key], n)
+    for key, n in sorted(counts["elements"].items()):
+        if key[0] in tables.languages and key not in tables.elements:
+            check("frame element", key[0], f"{key[1]}.{key[2]}", n, 0)
+    return cmp
+

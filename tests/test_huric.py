@@ -1,0 +1,323 @@
+"""HuRIC 2.1 -> tagE: hand-written fixtures (tests/fixtures/huric) and the real corpus in ../shared when present."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from tage_data.converters.huric import HuricOptions, HuricReport, import_huric, iter_huric, load_mapping
+from tage_data.converters.huric_readme import parse_readme_tables
+from tage_data.converters.huric_xml import HuricFileError, parse_xml, read_hrc
+from tage_data.corpus import read_instructions
+from tage_data.errors import InputError
+from tage_data.grounding import grounding_of
+from tage_data.validate import ValidationSummary, validate_paths
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "huric"
+REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpora" / "huric"
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """Run ``tage`` as a user does (errors are turned into messages in ``tage_data.cli.main``)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "200"}
+    return subprocess.run([sys.executable, "-m", "tage_data.cli", *args], capture_output=True, text=True, env=env,
+                          cwd=ROOT, timeout=120)
+
+
+def convert(folder: Path = FIXTURES, **options) -> tuple[dict, HuricReport]:
+    report = HuricReport()
+    return {i.id: i for i in iter_huric(folder, HuricOptions(**options), report)}, report
+
+
+def describe(ins) -> list[tuple]:
+    """Each task as (type, phrase, [(argument type, phrase, [(modifier type, phrase)])])."""
+    return [(t.type, ins.phrase(t.span),
+             [(a.type, ins.phrase(a.span), [(m.type, ins.phrase(m.span)) for m in a.modifiers]) for a in t.arguments])
+            for t in ins.tasks]
+
+
+def errors_of(path: Path) -> list:
+    summary = ValidationSummary()
+    return [f for f in validate_paths([path], None, summary) if f.severity == "error"]
+
+
+# --------------------------------------------------------------------------------------------- reading
+
+def test_both_frame_element_shapes_read_the_same():
+    a, b = read_hrc(FIXTURES / "en/Mini/101.hrc"), read_hrc(FIXTURES / "en/Mini/102.hrc")
+    assert a.frames[0].elements == tuple(e.__class__(e.name, e.token_ids, e.head, e2.line)
+                                         for e, e2 in zip(b.frames[0].elements, a.frames[0].elements))
+    assert [e.token_ids for e in b.frames[0].elements] == [(3, 4, 5), tuple(range(6, 13))]
+    assert [e.head for e in b.frames[0].elements] == [5, 12]
+    got, _ = convert()
+    assert describe(got["huric/en/Mini/101"]) == describe(got["huric/en/Mini/102"])
+
+
+def test_element_without_semantic_head_is_read():
+    ex = read_hrc(FIXTURES / "en/Mini/103.hrc")
+    assert ex.frames[0].elements[0].head is None
+    assert ex.frames[0].elements[1].head == 6
+
+
+@pytest.mark.parametrize("doc, what", [
+    (b'<?xml version="1.0"?>\n<!DOCTYPE huricExample [\n<!ELEMENT huricExample ANY>\n]>\n<huricExample/>', "DTD"),
+    (b'<?xml version="1.0"?>\n<!DOCTYPE x [\n<!ENTITY lol "lol">\n]>\n<huricExample>&lol;</huricExample>', "DTD"),
+    (b'<?xml version="1.0"?>\n<!DOCTYPE x SYSTEM "http://example.org/x.dtd">\n<huricExample/>', "DTD"),
+])
+def test_dtd_entities_and_external_references_are_refused(doc, what):
+    with pytest.raises(HuricFileError) as e:
+        parse_xml(doc, "bad.hrc")
+    assert "refused" in e.value.message and what in e.value.message
+    assert e.value.file == "bad.hrc" and e.value.line == 2
+
+
+def test_entity_declaration_refused_even_when_dtds_would_pass():
+    from defusedxml import EntitiesForbidden
+    from defusedxml.ElementTree import DefusedXMLParser
+
+    # the same protection one level down: defusedxml's entity guard, which our parser also enables
+    parser = DefusedXMLParser(forbid_dtd=False, forbid_entities=True, forbid_external=True)
+    with pytest.raises(EntitiesForbidden):
+        parser.feed(b'<!DOCTYPE x [<!ENTITY a "b">]><x>&a;</x>')
+
+
+def test_truncated_file_reports_name_and_line():
+    data = (FIXTURES / "en/Mini/101.hrc").read_bytes()[:900]
+    with pytest.raises(HuricFileError) as e:
+        parse_xml(data, "en/Mini/cut.hrc")
+    assert e.value.file == "en/Mini/cut.hrc"
+    assert e.value.line == data.count(b"\n") + 1 or e.value.line == data.count(b"\n")
+    assert "truncated" in e.value.message
+
+
+def test_structural_problem_reports_the_line_of_the_element(tmp_path):
+    text = (FIXTURES / "en/Mini/101.hrc").read_text().replace('<token id="12"/>\n              </frameElement>',
+                                                             '<token id="42"/>\n              </frameElement>')
+    (tmp_path / "x.hrc").write_text(text)
+    with pytest.raises(HuricFileError) as e:
+        read_hrc(tmp_path / "x.hrc")
+    line = text.splitlines().index('                <token id="42"/>') + 1
+    assert e.value.line == line and "token 42" in e.value.message
+
+
+def test_broken_files_are_reported_and_the_rest_converts(tmp_path):
+    corpus = tmp_path / "huric"
+    shutil.copytree(FIXTURES, corpus)
+    (corpus / "en/Mini/900.hrc").write_bytes((FIXTURES / "en/Mini/101.hrc").read_bytes()[:700])
+    (corpus / "en/Mini/901.hrc").write_text('<?xml version="1.0"?>\n<!DOCTYPE a [<!ENTITY e SYSTEM "file:///etc/passwd">]>\n<a>&e;</a>')
+    out = tmp_path / "out"
+    result = cli("import", "huric", str(corpus), "-o", str(out))
+    assert result.returncode == 1, result.stderr
+    assert "en/Mini/900.hrc:" in result.stderr and "en/Mini/901.hrc:2" in result.stderr
+    assert len(read_instructions(out)) == 5
+    report = json.loads((out / "huric-report.json").read_text())
+    assert {p["file"] for p in report["problems"]} == {"en/Mini/900.hrc", "en/Mini/901.hrc"}
+
+
+# --------------------------------------------------------------------------------------------- mapping & spans
+
+def test_tage_spans_trim_to_the_noun_phrase_and_keep_spatial_words_as_modifiers():
+    got, _ = convert()
+    assert describe(got["huric/en/Mini/101"]) == [
+        ("Placing", "put", [("Theme", "red cup", []), ("Goal", "big table", [("Relation", "left")])])]
+
+
+def test_huric_spans_keep_whole_constituents():
+    got, _ = convert(spans="huric")
+    assert describe(got["huric/en/Mini/101"]) == [
+        ("Placing", "put", [("Theme", "the red cup", []), ("Goal", "on the left of the big table", [])])]
+
+
+def test_frames_and_elements_map_through_the_data_file():
+    got, report = convert()
+    ins = got["huric/en/Mini/103"]
+    # Taking -> Picking, Bringing -> Bringing, Beneficiary -> Recipient, Purpose has no slot (dropped)
+    assert describe(ins) == [("Picking", "grab", [("Theme", "book", []), ("Source", "kitchen", [])]),
+                             ("Bringing", "bring", [("Theme", "it", []), ("Recipient", "me", [])])]
+    assert ins.status.value == "needs_review"
+    assert report.elements_unmapped["Purpose"] == 1
+    assert report.frames_mapped[("Taking", "Picking")] == 1
+    assert report.elements_mapped[("Beneficiary", "Recipient")] == 1
+
+
+def test_mapping_exceptions_room_and_when_element():
+    m = load_mapping()
+    inspecting = next(f for f in read_hrc(FIXTURES / "en/Mini/101.hrc").frames)  # any frame; build one below
+    from tage_data.converters.huric_xml import Frame, FrameElement
+
+    frame = Frame("Inspecting", (1,), (FrameElement("Ground", (2,), 2, 0), FrameElement("Desired_state", (3,), 3, 0)), 0)
+    rule, task = m.rule_for(frame)
+    assert task == "Checking_state"
+    assert m.element_type(rule, "Ground", {"Ground", "Desired_state"}, is_room=False) == "Theme"
+    plain = Frame("Inspecting", (1,), (FrameElement("Ground", (2,), 2, 0),), 0)
+    rule, task = m.rule_for(plain)
+    assert task == "Inspecting"
+    assert m.element_type(rule, "Ground", {"Ground"}, is_room=True) == "Area"
+    assert m.element_type(rule, "Ground", {"Ground"}, is_room=False) == "Source"
+    assert m.element_type(None, "Path", {"Path", "Goal"}, is_room=False) == "coGoal"
+    assert m.element_type(None, "Path", {"Path"}, is_room=False) == "Goal"
+    assert inspecting.name == "Placing"
+
+
+def test_unmapped_frames_dropped_or_kept():
+    got, report = convert()
+    assert got["huric/en/Mini/104"].tasks == () and got["huric/en/Mini/104"].status.value == "todo"
+    assert report.frames_unmapped["Attaching"] == 1
+    kept, report = convert(keep_unmapped=True)
+    assert describe(kept["huric/en/Mini/104"]) == [("Attaching", "connect", [("Theme", "cable", []), ("Goal", "wall", [])])]  # elements still map
+    assert [a[0] for a in describe(kept["huric/en/Mini/103"])[1][2]] == ["Theme", "Recipient", "Purpose"]
+    assert report.frames_unmapped["Attaching"] == 1
+
+
+def test_pronoun_resolution_only_when_asked():
+    plain, _ = convert()
+    resolved, report = convert(resolve_pronouns=True)
+    assert describe(plain["huric/en/Mini/103"])[1][2][0] == ("Theme", "it", [])
+    assert describe(resolved["huric/en/Mini/103"])[1][2][0] == ("Theme", "book", [])
+    assert report.pronouns["resolved through the lexical groundings"] == 1
+
+
+def test_italian_heads_adjectives_and_multiword_names():
+    got, report = convert()
+    ins = got["huric/it/201"]
+    assert describe(ins) == [("Bringing", "porta", [("Theme", "libro rosso", []), ("Goal", "camera da letto", [])])]
+    assert ins.provenance.extra["language"] == "it" and ins.provenance.extra["subset"] is None
+    assert ins.grounding == ()  # no lexicalGroundings in the file: no layer rather than an all-O one
+    assert report.anomalies["element without semanticHead (head derived)"] >= 3
+
+
+# --------------------------------------------------------------------------------------------- grounding & provenance
+
+def test_grounding_layer_through_the_type_map():
+    got, _ = convert()
+    ins = got["huric/en/Mini/101"]
+    layer = ins.layer("tage-release@1")
+    assert layer.tags[4] == "B-cup" and layer.tags[11] == "B-table" and layer.tags.count("O") == 10
+    theme, goal = ins.tasks[0].arguments
+    assert grounding_of(layer, theme.span) == "cup" and grounding_of(layer, goal.span) == "table"
+
+
+def test_grounding_with_the_semantic_map_types_as_vocabulary():
+    got, _ = convert(vocabulary="huric-types")
+    layer = got["huric/en/Mini/101"].layer("huric-types")
+    assert layer.vocabulary == "huric-types@2.1"
+    assert [t for t in layer.tags if t != "O"] == ["B-Cup", "B-Table"]
+
+
+def test_no_grounding_layer_when_asked():
+    got, _ = convert(vocabulary=None)
+    assert all(i.grounding == () for i in got.values())
+
+
+def test_provenance_keeps_file_ids_and_the_semantic_map():
+    got, _ = convert()
+    p = got["huric/en/Mini/101"].provenance
+    assert (p.corpus, p.original_id, p.file) == ("huric-2.1", "101", "en/Mini/101.hrc")
+    assert p.extra["subset"] == "Mini" and p.extra["language"] == "en"
+    cup = next(e for e in p.extra["semantic_map"] if e["atom"] == "cup_1")
+    assert cup["type"] == "Cup" and cup["lexical_references"] == ["cup", "mug"]
+    assert cup["coordinate"] == {"angle": 0.0, "x": 1.0, "y": 2.0, "z": 0.0}
+    assert {"token": 4, "atom": "cup_1"} in p.extra["lexical_groundings"]
+    assert p.extra["frames"][0]["elements"][1] == {"element": "Goal", "start": 5, "end": 11, "head": 11}
+
+
+# --------------------------------------------------------------------------------------------- corpus, report, CLI
+
+def test_import_validates_and_compares_with_the_readme(tmp_path):
+    out = tmp_path / "out"
+    report = import_huric(FIXTURES, out, HuricOptions(resolve_pronouns=True))
+    assert errors_of(out) == []
+    c = report.comparison
+    assert c.readme_found and c.checked > 10
+    by_name = {(d.what, d.language, d.name): d for d in c.disagreements}
+    # the fixture README says 2 Bringing in English, the data has 1; and 6 predicates for 5
+    assert by_name[("frame", "en", "Bringing")].difference == -1
+    assert by_name[("predicates", "en", "")].data == 5 and by_name[("predicates", "en", "")].readme == 6
+    assert ("examples", "en", "") not in by_name and ("frame", "it", "Bringing") not in by_name
+    saved = json.loads((out / "huric-report.json").read_text())
+    assert saved["readme_comparison"]["agree"] == c.agree
+
+
+def test_readme_table_parsing_pairs_columns():
+    t = parse_readme_tables((FIXTURES / "README.md").read_text())
+    assert t.examples == {"en": 4, "it": 1} and t.predicates == {"en": 6, "it": 1}
+    assert t.frames[("en", "Taking")] == 1 and t.frames[("en", "Attaching")] == 1
+    assert t.elements[("en", "Bringing", "Beneficiary")] == 1 and t.elements[("en", "Taking", "Source")] == 1
+    assert t.elements[("it", "Bringing", "Goal")] == 1
+
+
+def test_keep_unmapped_output_is_reported_by_the_validator(tmp_path):
+    out = tmp_path / "out"
+    import_huric(FIXTURES, out, HuricOptions(keep_unmapped=True))
+    codes = {f.code for f in errors_of(out)}
+    assert codes == {"TG201"}  # Attaching and Purpose are not tagE types: an annotator must map them
+
+
+def test_cli_bad_input_is_one_clear_error(tmp_path):
+    r = cli("import", "huric", str(tmp_path / "nope"), "-o", str(tmp_path / "o"))
+    assert r.returncode == 2 and "not a folder" in r.stderr and "Traceback" not in r.stderr
+    r = cli("import", "huric", str(FIXTURES), "-o", str(tmp_path / "o"), "--spans", "xml")
+    assert r.returncode == 2 and "--spans" in r.stderr
+    bad = tmp_path / "m.json"
+    bad.write_text('{"frames": {}')
+    r = cli("import", "huric", str(FIXTURES), "-o", str(tmp_path / "o"), "--mapping", str(bad))
+    assert r.returncode == 2 and "m.json:1" in r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_type_map_must_name_real_classes(tmp_path):
+    from tage_data.converters.huric import load_type_map
+
+    bad = tmp_path / "t.json"
+    bad.write_text('{"vocabulary": "tage-release@1", "types": {"Couch": "couch"}}')
+    with pytest.raises(InputError) as e:
+        load_type_map("tage-release@1", bad)
+    assert "'couch'" in e.value.message and "not a class" in e.value.message
+
+
+def test_output_is_atomic_when_a_mapping_is_broken(tmp_path):
+    out = tmp_path / "out"
+    import_huric(FIXTURES, out)
+    before = (out / "instructions.jsonl").read_bytes()
+    bad = tmp_path / "m.json"
+    bad.write_text('{"frames": {"Motion": {"task": "Motion"}}, "elements": {}, "pos": {"en": {}}}')
+    with pytest.raises(InputError):
+        import_huric(FIXTURES, out, HuricOptions(mapping=bad))
+    assert (out / "instructions.jsonl").read_bytes() == before
+
+
+# --------------------------------------------------------------------------------------------- the real corpus
+
+real = pytest.mark.skipif(not REAL.is_dir(), reason="HuRIC 2.1 not in ../shared/corpora/huric")
+
+
+@real
+def test_real_corpus_converts_and_validates(tmp_path):
+    out = tmp_path / "huric"
+    report = import_huric(REAL, out, HuricOptions(resolve_pronouns=True))
+    assert report.problems == []
+    assert dict(report.examples) == {"en": 656, "it": 241}
+    assert errors_of(out) == []
+    by_name = {(d.what, d.language, d.name): d for d in report.comparison.disagreements}
+    # examples per language agree with the README; frames per type disagree for a few frames (DATA-NOTES)
+    assert ("examples", "en", "") not in by_name and ("examples", "it", "") not in by_name
+    motion = by_name[("frame", "en", "Motion")]
+    assert motion.readme == 143 and motion.data < motion.readme
+    assert ("frame", "en", "Bringing") not in by_name
+
+
+@real
+@pytest.mark.parametrize("options", [dict(spans="huric"), dict(vocabulary="huric-types"), dict(languages=("it",))])
+def test_real_corpus_variants_validate(tmp_path, options):
+    out = tmp_path / "huric"
+    report = import_huric(REAL, out, HuricOptions(**options))
+    assert report.converted == (241 if options.get("languages") else 897)
+    assert errors_of(out) == []
