@@ -127,7 +127,8 @@ def test_broken_files_are_reported_and_the_rest_converts(tmp_path):
 def test_tage_spans_trim_to_the_noun_phrase_and_keep_spatial_words_as_modifiers():
     got, _ = convert()
     assert describe(got["huric/en/Mini/101"]) == [
-        ("Placing", "put", [("Theme", "red cup", []), ("Goal", "big table", [("Relation", "left")])])]
+        ("Placing", "put", [("Theme", "red cup", [("isColour", "red")]),
+                            ("Goal", "big table", [("isSize", "big"), ("Relation", "left")])])]
 
 
 def test_huric_spans_keep_whole_constituents():
@@ -188,7 +189,9 @@ def test_pronoun_resolution_only_when_asked():
 def test_italian_heads_adjectives_and_multiword_names():
     got, report = convert()
     ins = got["huric/it/201"]
-    assert describe(ins) == [("Bringing", "porta", [("Theme", "libro rosso", []), ("Goal", "camera da letto", [])])]
+    assert describe(ins) == [("Bringing", "porta", [("Theme", "libro rosso", [("isColour", "rosso")]),
+                                                   ("Goal", "camera da letto", [])])]
+    assert ins.split == "it"
     assert ins.provenance.extra["language"] == "it" and ins.provenance.extra["subset"] is None
     assert ins.grounding == ()  # no lexicalGroundings in the file: no layer rather than an all-O one
     assert report.anomalies["element without semanticHead (head derived)"] >= 3
@@ -220,8 +223,8 @@ def test_no_grounding_layer_when_asked():
 def test_provenance_keeps_file_ids_and_the_semantic_map():
     got, _ = convert()
     p = got["huric/en/Mini/101"].provenance
-    assert (p.corpus, p.original_id, p.file) == ("huric-2.1", "101", "en/Mini/101.hrc")
-    assert p.extra["subset"] == "Mini" and p.extra["language"] == "en"
+    assert (p.corpus, p.original_id, p.file) == ("huric", "101", "en/Mini/101.hrc")
+    assert p.extra["subset"] == "Mini" and p.extra["language"] == "en" and p.extra["version"] == "2.1"
     cup = next(e for e in p.extra["semantic_map"] if e["atom"] == "cup_1")
     assert cup["type"] == "Cup" and cup["lexical_references"] == ["cup", "mug"]
     assert cup["coordinate"] == {"angle": 0.0, "x": 1.0, "y": 2.0, "z": 0.0}
@@ -286,12 +289,12 @@ def test_type_map_must_name_real_classes(tmp_path):
 def test_output_is_atomic_when_a_mapping_is_broken(tmp_path):
     out = tmp_path / "out"
     import_huric(FIXTURES, out)
-    before = (out / "instructions.jsonl").read_bytes()
+    before = (out / "en.jsonl").read_bytes()
     bad = tmp_path / "m.json"
     bad.write_text('{"frames": {"Motion": {"task": "Motion"}}, "elements": {}, "pos": {"en": {}}}')
     with pytest.raises(InputError):
         import_huric(FIXTURES, out, HuricOptions(mapping=bad))
-    assert (out / "instructions.jsonl").read_bytes() == before
+    assert (out / "en.jsonl").read_bytes() == before
 
 
 # --------------------------------------------------------------------------------------------- the real corpus

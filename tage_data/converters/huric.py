@@ -31,7 +31,8 @@ from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance,
 from .huric_readme import ReadmeTables, read_readme_tables
 from .huric_xml import Frame, FrameElement, HuricExample, HuricFileError, Token, read_hrc
 
-CORPUS = "huric-2.1"
+CORPUS = "huric"  # the name of its recipe in corpora/recipes, so `tage stats` finds the reference
+VERSION = "2.1"
 OWN_VOCABULARY = "huric-types"
 SPAN_MODES = ("tage", "huric")
 
@@ -69,6 +70,7 @@ class FrameRule:
 class LanguageRules:
     rooms: frozenset[str]
     spatial_words: dict[str, str]
+    attribute_words: dict[str, str]
     pronouns: frozenset[str]
     noun: frozenset[str]
     nominal_modifier: frozenset[str]
@@ -143,6 +145,7 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
             languages[lang] = LanguageRules(
                 rooms=frozenset(w.lower() for w in data.get("rooms", {}).get(lang, ())),
                 spatial_words={w.lower(): t for w, t in data.get("spatial_words", {}).get(lang, {}).items()},
+                attribute_words={w.lower(): t for w, t in data.get("attribute_words", {}).get(lang, {}).items()},
                 pronouns=frozenset(w.lower() for w in data.get("pronouns", {}).get(lang, ())),
                 noun=frozenset(pos["noun"]), nominal_modifier=frozenset(pos["nominal_modifier"]),
                 determiner=frozenset(pos["determiner"]), preposition=frozenset(pos["preposition"]),
@@ -346,10 +349,12 @@ def tage_span(sent: _Sentence, fe: FrameElement, head: int, multiword: list[tupl
     return Span(start=start, end=end)
 
 
-def spatial_modifiers(sent: _Sentence, fe: FrameElement, span: Span) -> tuple[Modifier, ...]:
-    """Spatial words before the argument inside the element ("the *left* of", "in *front* of") as modifiers,
-    only when clear: the word is in the language's list and a preposition follows it."""
-    out = []
+def spatial_modifiers(sent: _Sentence, fe: FrameElement, span: Span, head: int) -> tuple[Modifier, ...]:
+    """Modifiers, only where clear: a spatial word before the argument inside the element ("the *left* of",
+    "in *front* of") when it is in the language's list and a preposition follows it; and an attribute word
+    inside the argument other than its head ("the *red* cup": isColour), as the tagE release marks them."""
+    out = [Modifier(span=Span(start=i, end=i), type=sent.rules.attribute_words[sent.word(i)])
+           for i in range(span.start, span.end + 1) if i != head and sent.word(i) in sent.rules.attribute_words]
     for i in _element_indices(sent, fe):
         if i >= span.start:
             break
@@ -476,7 +481,7 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
                 report.elements_mapped[(fe.name, arg_type)] += 1
             if options.spans == "tage":
                 span = tage_span(sent, fe, head, multiword)
-                mods = spatial_modifiers(sent, fe, span)
+                mods = spatial_modifiers(sent, fe, span, head)
             else:
                 span, mods = Span(start=idx[0], end=idx[-1]), ()
             args.append(_Arg(fe, arg_type, span, head, mods))
@@ -514,14 +519,14 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
         status = Status.done
     report.status[status.value] += 1
 
-    extra: dict[str, Any] = {"language": lang, "subset": subset, "sentence": ex.sentence, "frames": frames_out,
+    extra: dict[str, Any] = {"version": VERSION, "language": lang, "subset": subset, "sentence": ex.sentence, "frames": frames_out,
                              "semantic_map": [_entity_dict(e) for e in ex.entities],
                              "lexical_groundings": [{"token": index_of[t], "atom": a} for t, a in ex.groundings],
                              "spans": options.spans}
     parts = ["huric", lang] + ([subset] if subset else []) + [ex.id]
     return Instruction(
         id="/".join(parts), text=" ".join(tokens), tokens=tokens, tasks=tuple(tasks), grounding=grounding,
-        status=status, annotator="huric",
+        split=lang, status=status, annotator="huric",
         provenance=Provenance(corpus=CORPUS, original_id=ex.id, file=rel.as_posix(), extra=extra),
         notes=tuple(notes))
 
@@ -606,8 +611,9 @@ def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions()
     if options.spans not in SPAN_MODES:
         raise InputError(f"unknown span convention {options.spans!r}", fix="use 'tage' or 'huric'")
     report = HuricReport()
-    write_corpus(out, iter_huric(folder, options, report), name=CORPUS,
-                 description="HuRIC 2.1 converted to tagE (tage import huric)", license="Apache-2.0",
+    write_corpus(out, iter_huric(folder, options, report), name=CORPUS, version=VERSION,
+                 description="HuRIC 2.1 converted to tagE (tage import huric); one split per language",
+                 license="Apache-2.0",
                  homepage="https://github.com/crux82/huric")
     if report.converted == 0:
         raise InputError("no file could be converted", file=str(folder),
