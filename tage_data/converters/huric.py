@@ -633,7 +633,7 @@ def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions()
 
 @dataclass
 class Disagreement:
-    what: str  # "examples", "frame", "frame element", "frame types", "predicates"
+    what: str  # "examples", "frame types", "predicates", "roles", "frame", "frame element"
     language: str
     name: str
     data: int
@@ -703,6 +703,8 @@ def compare_with_readme(corpus: Path, tables: ReadmeTables | None) -> ReadmeComp
         check("frame types", lang, "", len({f for (lg, f) in counts["frames"] if lg == lang}), n)
     for lang, n in tables.predicates.items():
         check("predicates", lang, "", sum(v for (lg, _), v in counts["frames"].items() if lg == lang), n)
+    for lang, n in tables.roles.items():
+        check("roles", lang, "", len({el for (lg, _, el) in counts["elements"] if lg == lang}), n)
     for (lang, frame), n in sorted(tables.frames.items()):
         check("frame", lang, frame, counts["frames"][(lang, frame)], n, counts["frame_sentences"][(lang, frame)])
     for (lang, frame), n in sorted(counts["frames"].items()):  # frames in the data the README does not list

@@ -18,7 +18,7 @@ from ..errors import InputError
 _TAG = re.compile(r"<[^>]+>")
 _LANGUAGE_TABLES = {"2": "en", "3": "it"}
 _TABLE1_ROWS = {"number of examples": "examples", "number of frames": "frame_types",
-                "number of predicates": "predicates"}
+                "number of predicates": "predicates", "number of roles": "roles"}
 
 
 @dataclass
@@ -27,6 +27,7 @@ class ReadmeTables:
     examples: dict[str, int] = field(default_factory=dict)
     frame_types: dict[str, int] = field(default_factory=dict)
     predicates: dict[str, int] = field(default_factory=dict)
+    roles: dict[str, int] = field(default_factory=dict)  # distinct frame element names
     frames: dict[tuple[str, str], int] = field(default_factory=dict)  # (language, frame) -> examples
     elements: dict[tuple[str, str, str], int] = field(default_factory=dict)  # (language, frame, element) -> n
 
