@@ -324,3 +324,31 @@ def test_real_corpus_variants_validate(tmp_path, options):
     report = import_huric(REAL, out, HuricOptions(**options))
     assert report.converted == (241 if options.get("languages") else 897)
     assert errors_of(out) == []
+
+
+def test_language_and_subset_from_any_level_of_the_layout(tmp_path):
+    by_subset, _ = convert(FIXTURES / "en" / "Mini")
+    assert set(by_subset) == {"huric/en/Mini/101", "huric/en/Mini/102", "huric/en/Mini/103", "huric/en/Mini/104"}
+    italian, _ = convert(FIXTURES / "it")
+    assert list(italian) == ["huric/it/201"]
+    loose = tmp_path / "loose"
+    loose.mkdir()
+    shutil.copy(FIXTURES / "en/Mini/101.hrc", loose / "101.hrc")
+    got, report = convert(loose)
+    assert list(got) == ["huric/en/101"] and report.anomalies["file outside a language folder (en assumed)"] == 1
+
+
+def test_nothing_converted_leaves_the_output_alone(tmp_path):
+    out = tmp_path / "out"
+    import_huric(FIXTURES, out)
+    before = sorted(p.name for p in out.iterdir())
+    with pytest.raises(InputError) as e:
+        import_huric(FIXTURES, out, HuricOptions(languages=("fr",)))
+    assert "languages asked for" in e.value.message
+    broken = tmp_path / "broken" / "en" / "X"
+    broken.mkdir(parents=True)
+    (broken / "1.hrc").write_text("<huricExample")
+    with pytest.raises(InputError) as e:
+        import_huric(tmp_path / "broken", out)
+    assert "no file could be converted" in e.value.message and "X/1.hrc" in e.value.fix
+    assert sorted(p.name for p in out.iterdir()) == before

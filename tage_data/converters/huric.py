@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,6 +35,7 @@ CORPUS = "huric"  # the name of its recipe in corpora/recipes, so `tage stats` f
 VERSION = "2.1"
 OWN_VOCABULARY = "huric-types"
 SPAN_MODES = ("tage", "huric")
+DEFAULT_LANGUAGE = "en"
 
 
 # ----------------------------------------------------------------------------------------------- mapping
@@ -375,11 +376,15 @@ class _Arg:
     modifiers: tuple[Modifier, ...] = ()
 
 
-def _language_and_subset(rel: Path) -> tuple[str, str | None]:
-    parts = rel.parts
-    lang = parts[0] if len(parts) > 1 else "en"
-    subset = parts[1] if len(parts) > 2 else None
-    return lang, subset
+def language_and_subset(path: Path, languages: Iterable[str]) -> tuple[str | None, str | None]:
+    """HuRIC's layout says the language and subset: ``.../en/<subset>/x.hrc``, ``.../it/x.hrc``. The last
+    folder named like a known language wins, so DIR may be the corpus, a language or a subset folder."""
+    folders = Path(path).resolve().parts[:-1]
+    known = set(languages)
+    for i in range(len(folders) - 1, -1, -1):
+        if folders[i] in known:
+            return folders[i], folders[i + 1] if i + 1 < len(folders) else None
+    return None, None
 
 
 def _entity_dict(e) -> dict:
@@ -426,8 +431,8 @@ _FAMILIES = (frozenset({"Theme", "Device", "Container_portal", "Containing_objec
 
 
 def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping: HuricMapping,
-                    type_map: TypeMap | None, report: HuricReport) -> Instruction:
-    lang, subset = _language_and_subset(rel)
+                    type_map: TypeMap | None, report: HuricReport, lang: str = "en",
+                    subset: str | None = None) -> Instruction:
     rules = mapping.language(lang)
     index_of = {t.id: i for i, t in enumerate(ex.tokens)}
     sent = _Sentence(ex.tokens, rules, index_of)
@@ -586,13 +591,16 @@ def iter_huric(folder: Path, options: HuricOptions, report: HuricReport) -> Iter
     seen: set[str] = set()
     for path in hrc_files(folder):
         rel = path.relative_to(folder)
-        lang, _ = _language_and_subset(rel)
+        lang, subset = language_and_subset(path, mapping.languages)
+        if lang is None:
+            lang = DEFAULT_LANGUAGE
+            report.anomalies[f"file outside a language folder ({DEFAULT_LANGUAGE} assumed)"] += 1
         if options.languages and lang not in options.languages:
             continue
         report.files += 1
         try:
             ex = read_hrc(path, display=rel.as_posix())
-            ins = convert_example(ex, rel, options, mapping, type_map, report)
+            ins = convert_example(ex, rel, options, mapping, type_map, report, lang, subset)
         except HuricFileError as e:
             report.problems.append(FileProblem(e.file or rel.as_posix(), e.line, e.message, e.fix))
             continue
@@ -603,6 +611,12 @@ def iter_huric(folder: Path, options: HuricOptions, report: HuricReport) -> Iter
         report.converted += 1
         report.examples[lang] += 1
         yield ins
+    if report.converted == 0:  # raised inside the corpus writer, so nothing replaces the output folder
+        if report.files == 0:
+            raise InputError(f"no .hrc file in the languages asked for ({', '.join(options.languages)})",
+                             file=str(folder), fix=f"languages here: {', '.join(sorted(mapping.languages))}")
+        raise InputError("no file could be converted", file=str(folder),
+                         fix="; ".join(str(p) for p in report.problems[:3]) or None)
 
 
 def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions(),
@@ -615,9 +629,6 @@ def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions()
                  description="HuRIC 2.1 converted to tagE (tage import huric); one split per language",
                  license="Apache-2.0",
                  homepage="https://github.com/crux82/huric")
-    if report.converted == 0:
-        raise InputError("no file could be converted", file=str(folder),
-                         fix="; ".join(str(p) for p in report.problems[:3]) or None)
     readme = readme or Path(folder) / "README.md"
     tables = read_readme_tables(readme) if readme.exists() else None
     report.comparison = compare_with_readme(out, tables)
