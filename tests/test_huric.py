@@ -175,6 +175,8 @@ def test_unmapped_frames_dropped_or_kept():
     kept, report = convert(keep_unmapped=True)
     assert describe(kept["huric/en/Mini/104"]) == [("Attaching", "connect", [("Theme", "cable", []), ("Goal", "wall", [])])]  # elements still map
     assert [a[0] for a in describe(kept["huric/en/Mini/103"])[1][2]] == ["Theme", "Recipient", "Purpose"]
+    assert kept["huric/en/Mini/104"].status.value == "needs_review"
+    assert "kept under their HuRIC names" in kept["huric/en/Mini/104"].notes[-1]
     assert report.frames_unmapped["Attaching"] == 1
 
 

@@ -450,7 +450,7 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
 
     tasks: list[Task] = []
     frames_out: list[dict] = []
-    lost = False
+    unmapped = False  # a frame or element without a tagE counterpart (dropped, or kept under its HuRIC name)
     all_args: list[_Arg] = []
     per_task: list[tuple[Task, list[_Arg]]] = []
     for frame in ex.frames:
@@ -461,7 +461,7 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
         keep = task_type is not None or options.keep_unmapped
         if task_type is None:
             report.frames_unmapped[frame.name] += 1
-            lost = lost or not options.keep_unmapped
+            unmapped = True
             task_type = frame.name
         else:
             report.frames_mapped[(frame.name, task_type)] += 1
@@ -478,8 +478,8 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
             arg_type = mapping.element_type(frame_rule, fe.name, names, sent.is_room(head))
             if arg_type is None:
                 report.elements_unmapped[fe.name] += 1
+                unmapped = True
                 if not options.keep_unmapped:
-                    lost = True
                     continue
                 arg_type = fe.name
             else:
@@ -517,9 +517,10 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
     if not tasks:
         status = Status.todo
         notes.append("no frame has a tagE counterpart: the task layer is empty")
-    elif lost:
+    elif unmapped:
         status = Status.needs_review
-        notes.append("frames or frame elements without a tagE counterpart were dropped")
+        notes.append("frames or frame elements without a tagE counterpart were "
+                     + ("kept under their HuRIC names" if options.keep_unmapped else "dropped"))
     else:
         status = Status.done
     report.status[status.value] += 1
