@@ -4,15 +4,19 @@ from __future__ import annotations
 
 import json
 import os
+from collections import Counter
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from tage_data.converters.huric import HuricOptions, HuricReport, import_huric, iter_huric, load_mapping
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tage_data.converters.huric import (HuricOptions, HuricReport, _Sentence, find_head, import_huric, iter_huric,
+                                        load_mapping, tage_span)
 from tage_data.converters.huric_readme import parse_readme_tables
-from tage_data.converters.huric_xml import HuricFileError, parse_xml, read_hrc
+from tage_data.converters.huric_xml import FrameElement, HuricFileError, Token, parse_xml, read_hrc
 from tage_data.corpus import read_instructions
 from tage_data.errors import InputError
 from tage_data.grounding import grounding_of
@@ -53,8 +57,8 @@ def errors_of(path: Path) -> list:
 
 def test_both_frame_element_shapes_read_the_same():
     a, b = read_hrc(FIXTURES / "en/Mini/101.hrc"), read_hrc(FIXTURES / "en/Mini/102.hrc")
-    assert a.frames[0].elements == tuple(e.__class__(e.name, e.token_ids, e.head, e2.line)
-                                         for e, e2 in zip(b.frames[0].elements, a.frames[0].elements))
+    assert [(e.name, e.token_ids, e.head) for e in a.frames[0].elements] == \
+        [(e.name, e.token_ids, e.head) for e in b.frames[0].elements]
     assert [e.token_ids for e in b.frames[0].elements] == [(3, 4, 5), tuple(range(6, 13))]
     assert [e.head for e in b.frames[0].elements] == [5, 12]
     got, _ = convert()
@@ -151,8 +155,7 @@ def test_frames_and_elements_map_through_the_data_file():
 
 def test_mapping_exceptions_room_and_when_element():
     m = load_mapping()
-    inspecting = next(f for f in read_hrc(FIXTURES / "en/Mini/101.hrc").frames)  # any frame; build one below
-    from tage_data.converters.huric_xml import Frame, FrameElement
+    from tage_data.converters.huric_xml import Frame
 
     frame = Frame("Inspecting", (1,), (FrameElement("Ground", (2,), 2, 0), FrameElement("Desired_state", (3,), 3, 0)), 0)
     rule, task = m.rule_for(frame)
@@ -165,7 +168,6 @@ def test_mapping_exceptions_room_and_when_element():
     assert m.element_type(rule, "Ground", {"Ground"}, is_room=False) == "Source"
     assert m.element_type(None, "Path", {"Path", "Goal"}, is_room=False) == "coGoal"
     assert m.element_type(None, "Path", {"Path"}, is_room=False) == "Goal"
-    assert inspecting.name == "Placing"
 
 
 def test_unmapped_frames_dropped_or_kept():
@@ -354,3 +356,45 @@ def test_nothing_converted_leaves_the_output_alone(tmp_path):
         import_huric(tmp_path / "broken", out)
     assert "no file could be converted" in e.value.message and "X/1.hrc" in e.value.fix
     assert sorted(p.name for p in out.iterdir()) == before
+
+
+def test_semantic_head_outside_its_element_is_rederived(tmp_path):
+    folder = tmp_path / "en" / "X"
+    folder.mkdir(parents=True)
+    text = (FIXTURES / "en/Mini/101.hrc").read_text().replace('type="Theme" semanticHead="5"', 'type="Theme" semanticHead="9"')
+    (folder / "1.hrc").write_text(text)
+    got, report = convert(tmp_path)
+    assert describe(got["huric/en/X/101"])[0][2][0] == ("Theme", "red cup", [("isColour", "red")])
+    assert report.anomalies["semanticHead outside its element (head re-derived)"] == 1
+
+
+# --------------------------------------------------------------------------------------------- span properties
+
+EN_POS = ["DT", "JJ", "NN", "NNS", "IN", "TO", "PRP", "PRP$", "RB", "VB", "CD"]
+IT_POS = ["RD", "RI", "S", "A", "E", "EA", "PC", "B", "V", "N"]
+
+
+@st.composite
+def elements(draw):
+    lang = draw(st.sampled_from(["en", "it"]))
+    pos = draw(st.lists(st.sampled_from(EN_POS if lang == "en" else IT_POS), min_size=1, max_size=10))
+    tokens = tuple(Token(i + 1, f"w{i}", f"w{i}", p) for i, p in enumerate(pos))
+    start = draw(st.integers(1, len(tokens)))
+    end = draw(st.integers(start, len(tokens)))
+    head = draw(st.one_of(st.none(), st.integers(1, len(tokens))))
+    return lang, tokens, FrameElement("Theme", tuple(range(start, end + 1)), head, 0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(elements())
+def test_tage_span_lies_inside_its_element_around_its_head(case):
+    lang, tokens, fe = case
+    rules = load_mapping().language(lang)
+    sent = _Sentence(tokens, rules, {t.id: i for i, t in enumerate(tokens)})
+    head = find_head(sent, fe, Counter())
+    span = tage_span(sent, fe, head, [])
+    inside = {i - 1 for i in fe.token_ids}
+    assert head in inside and set(range(span.start, span.end + 1)) <= inside
+    assert span.start <= head <= span.end
+    if span.start < head:
+        assert tokens[span.start].pos not in rules.determiner  # no leading determiner before the head

@@ -525,10 +525,12 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
         status = Status.done
     report.status[status.value] += 1
 
-    extra: dict[str, Any] = {"version": VERSION, "language": lang, "subset": subset, "sentence": ex.sentence, "frames": frames_out,
-                             "semantic_map": [_entity_dict(e) for e in ex.entities],
-                             "lexical_groundings": [{"token": index_of[t], "atom": a} for t, a in ex.groundings],
-                             "spans": options.spans}
+    # Everything the file said that the task layer does not: a downstream grounder needs the map, an
+    # auditor the original frames (0-based token indices), and both the file, subset and language.
+    extra: dict[str, Any] = {
+        "version": VERSION, "language": lang, "subset": subset, "sentence": ex.sentence, "spans": options.spans,
+        "frames": frames_out, "semantic_map": [_entity_dict(e) for e in ex.entities],
+        "lexical_groundings": [{"token": index_of[t], "atom": a} for t, a in ex.groundings]}
     parts = ["huric", lang] + ([subset] if subset else []) + [ex.id]
     return Instruction(
         id="/".join(parts), text=" ".join(tokens), tokens=tokens, tasks=tuple(tasks), grounding=grounding,
