@@ -217,3 +217,14 @@ def test_release_coverage_and_no_new_validation_errors(tmp_path):
     again = tmp_path / "again"
     ground_corpus(out, "alfred-objects", again)
     assert read_instructions(again) == read_instructions(out)
+
+
+def test_bad_corpus_line_names_file_and_line_and_writes_nothing(tmp_path, vocab_path):
+    src = tmp_path / "in.jsonl"
+    good = make("put the mug on the sofa", [(2, 2, "Theme")], id="a").model_dump_json()
+    src.write_text(good + "\n" + '{"id": "b", "text": "x"}\n')
+    out = tmp_path / "out"
+    with pytest.raises(InputError) as e:
+        ground_corpus(src, vocab_path, out)
+    assert e.value.file == str(src) and e.value.line == 2
+    assert not out.exists() and list(tmp_path.iterdir()) == [src]

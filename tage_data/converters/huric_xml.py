@@ -97,8 +97,8 @@ def parse_xml(data: bytes, file: str) -> tuple[Element, dict[int, int]]:
         parser.feed(data)
         root = parser.close()
     except DTDForbidden:
-        raise HuricFileError("refused: the file declares a DTD (<!DOCTYPE ...>)", file=file,
-                             line=parser.parser.CurrentLineNumber,
+        raise HuricFileError("refused: the file declares a DTD (<!DOCTYPE ...>), which could define entities "
+                             "or pull in external resources", file=file, line=parser.parser.CurrentLineNumber,
                              fix="HuRIC files need no DTD; remove the DOCTYPE declaration") from None
     except EntitiesForbidden as e:
         raise HuricFileError(f"refused: the file declares an XML entity ({e.name!r})", file=file,
