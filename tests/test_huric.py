@@ -144,8 +144,10 @@ def test_huric_spans_keep_whole_constituents():
 def test_frames_and_elements_map_through_the_data_file():
     got, report = convert()
     ins = got["huric/en/Mini/103"]
-    # Taking -> Picking, Bringing -> Bringing, Beneficiary -> Recipient, Purpose has no slot (dropped)
-    assert describe(ins) == [("Picking", "grab", [("Theme", "book", []), ("Source", "kitchen", [])]),
+    # Taking -> Picking, Bringing -> Bringing, Beneficiary -> Recipient, Purpose has no slot (dropped);
+    # a room as Source is also an Area, as tagE annotates it
+    assert describe(ins) == [("Picking", "grab", [("Theme", "book", []), ("Source", "kitchen", []),
+                                                  ("Area", "kitchen", [])]),
                              ("Bringing", "bring", [("Theme", "it", []), ("Recipient", "me", [])])]
     assert ins.status.value == "needs_review"
     assert report.elements_unmapped["Purpose"] == 1
@@ -194,7 +196,7 @@ def test_italian_heads_adjectives_and_multiword_names():
     got, report = convert()
     ins = got["huric/it/201"]
     assert describe(ins) == [("Bringing", "porta", [("Theme", "libro rosso", [("isColour", "rosso")]),
-                                                   ("Goal", "camera da letto", [])])]
+                                                   ("Goal", "camera da letto", []), ("Area", "camera da letto", [])])]
     assert ins.split == "it"
     assert ins.provenance.extra["language"] == "it" and ins.provenance.extra["subset"] is None
     assert ins.grounding == ()  # no lexicalGroundings in the file: no layer rather than an all-O one
@@ -378,7 +380,9 @@ IT_POS = ["RD", "RI", "S", "A", "E", "EA", "PC", "B", "V", "N"]
 def elements(draw):
     lang = draw(st.sampled_from(["en", "it"]))
     pos = draw(st.lists(st.sampled_from(EN_POS if lang == "en" else IT_POS), min_size=1, max_size=10))
-    tokens = tuple(Token(i + 1, f"w{i}", f"w{i}", p) for i, p in enumerate(pos))
+    words = draw(st.lists(st.sampled_from(["the", "a", "my", "il", "cup", "red", "w"]), min_size=len(pos),
+                          max_size=len(pos)))
+    tokens = tuple(Token(i + 1, w, w, p) for i, (w, p) in enumerate(zip(words, pos)))
     start = draw(st.integers(1, len(tokens)))
     end = draw(st.integers(start, len(tokens)))
     head = draw(st.one_of(st.none(), st.integers(1, len(tokens))))
@@ -397,4 +401,4 @@ def test_tage_span_lies_inside_its_element_around_its_head(case):
     assert head in inside and set(range(span.start, span.end + 1)) <= inside
     assert span.start <= head <= span.end
     if span.start < head:
-        assert tokens[span.start].pos not in rules.determiner  # no leading determiner before the head
+        assert tokens[span.start].surface not in rules.articles  # no leading article before the head

@@ -43,18 +43,22 @@ DEFAULT_LANGUAGE = "en"
 @dataclass(frozen=True)
 class ElementRule:
     """Where one HuRIC frame element goes: ``type`` normally, ``room`` when its head is a room,
-    ``if_present[X]`` when the frame also has an element named X. ``None`` everywhere: no tagE slot."""
+    ``if_present[X]`` when the frame also has an element named X. ``None`` everywhere: no tagE slot.
+    ``room_also`` is a second argument on the same span when the head is a room: tagE annotates "go to the
+    kitchen" with both a Goal and an Area on "kitchen"."""
 
     type: str | None
     room: str | None = None
     if_present: tuple[tuple[str, str], ...] = ()
+    room_also: str | None = None
 
     @classmethod
     def parse(cls, value: Any, where: str) -> "ElementRule":
         if value is None or isinstance(value, str):
             return cls(value)
         if isinstance(value, dict) and "type" in value:
-            return cls(value["type"], value.get("room"), tuple((value.get("if_present") or {}).items()))
+            return cls(value["type"], value.get("room"), tuple((value.get("if_present") or {}).items()),
+                       value.get("room_also"))
         raise InputError(f"{where}: an element rule is null, a type name, or {{'type': ..., 'room': ..., "
                          f"'if_present': {{...}}}}, not {value!r}")
 
@@ -76,6 +80,7 @@ class LanguageRules:
     noun: frozenset[str]
     nominal_modifier: frozenset[str]
     determiner: frozenset[str]
+    articles: frozenset[str]
     preposition: frozenset[str]
     pronoun_pos: frozenset[str]
     head_final: bool
@@ -100,9 +105,17 @@ class HuricMapping:
                 return FrameRule(variant.task, merged, (), rule.approximate), variant.task
         return rule, rule.task
 
+    def _element_rule(self, frame_rule: FrameRule | None, element: str) -> ElementRule | None:
+        return (frame_rule.elements.get(element) if frame_rule else None) or self.elements.get(element)
+
+    def also_types(self, frame_rule: FrameRule | None, element: str, is_room: bool) -> tuple[str, ...]:
+        """Extra argument types on the same span (``room_also`` when the head is a room)."""
+        rule = self._element_rule(frame_rule, element)
+        return (rule.room_also,) if rule is not None and is_room and rule.room_also else ()
+
     def element_type(self, frame_rule: FrameRule | None, element: str, frame_elements: set[str],
                      is_room: bool) -> str | None:
-        rule = (frame_rule.elements.get(element) if frame_rule else None) or self.elements.get(element)
+        rule = self._element_rule(frame_rule, element)
         if rule is None:
             return None
         for other, target in rule.if_present:
@@ -150,6 +163,7 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
                 pronouns=frozenset(w.lower() for w in data.get("pronouns", {}).get(lang, ())),
                 noun=frozenset(pos["noun"]), nominal_modifier=frozenset(pos["nominal_modifier"]),
                 determiner=frozenset(pos["determiner"]), preposition=frozenset(pos["preposition"]),
+                articles=frozenset(w.lower() for w in data.get("articles", {}).get(lang, ())),
                 pronoun_pos=frozenset(pos["pronoun"]), head_final=bool(pos["head_final"]))
     except (KeyError, TypeError, AttributeError) as e:
         raise InputError(f"not a HuRIC mapping file (missing or malformed {e})", file=str(path),
@@ -326,13 +340,18 @@ def find_head(sent: _Sentence, fe: FrameElement, anomalies: Counter) -> int:
 
 
 def tage_span(sent: _Sentence, fe: FrameElement, head: int, multiword: list[tuple[str, ...]]) -> Span:
-    """The tagE argument span: the head with its nominal modifiers inside the element, no determiner."""
+    """The tagE argument span: the head with its nominal modifiers inside the element, without article.
+
+    tagE drops articles but keeps other determiners: "the mug" -> "mug", but "my phone", "that person",
+    "some bread" stay whole (as in the release)."""
     idx = set(_element_indices(sent, fe))
     if not sent.is_noun(head):
         return Span(start=head, end=head)
     mods = sent.rules.nominal_modifier
     start = end = head
     while start - 1 in idx and sent.pos(start - 1) in mods:
+        start -= 1
+    if start - 1 in idx and sent.pos(start - 1) in sent.rules.determiner:  # a determiner opens the phrase
         start -= 1
     if not sent.rules.head_final:  # Italian: adjectives follow the noun ("il libro blu")
         while end + 1 in idx and sent.pos(end + 1) in mods:
@@ -345,7 +364,7 @@ def tage_span(sent: _Sentence, fe: FrameElement, head: int, multiword: list[tupl
         for s in range(max(0, head - n + 1), head + 1):
             if tuple(words[s:s + n]) == name and all(i in idx for i in range(s, s + n)):
                 start, end = min(start, s), max(end, s + n - 1)
-    while start < head and sent.pos(start) in sent.rules.determiner:
+    while start < head and sent.word(start) in sent.rules.articles:
         start += 1
     return Span(start=start, end=end)
 
@@ -490,6 +509,10 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
             else:
                 span, mods = Span(start=idx[0], end=idx[-1]), ()
             args.append(_Arg(fe, arg_type, span, head, mods))
+            for extra_type in mapping.also_types(frame_rule, fe.name, sent.is_room(head)):
+                if extra_type != arg_type:
+                    args.append(_Arg(fe, extra_type, span, head, mods))
+                    report.elements_mapped[(fe.name, extra_type)] += 1
         if keep:
             frame_record["task"] = len(per_task)
             per_task.append((Task(span=Span(start=lu[0], end=lu[-1]), type=task_type), args))
