@@ -121,7 +121,7 @@ def test_broken_files_are_reported_and_the_rest_converts(tmp_path):
     result = cli("import", "huric", str(corpus), "-o", str(out))
     assert result.returncode == 1, result.stderr
     assert "en/Mini/900.hrc:" in result.stderr and "en/Mini/901.hrc:2" in result.stderr
-    assert len(read_instructions(out)) == 5
+    assert len(read_instructions(out)) == 6
     report = json.loads((out / "huric-report.json").read_text())
     assert {p["file"] for p in report["problems"]} == {"en/Mini/900.hrc", "en/Mini/901.hrc"}
 
@@ -170,6 +170,13 @@ def test_mapping_exceptions_room_and_when_element():
     assert m.element_type(rule, "Ground", {"Ground"}, is_room=False) == "Source"
     assert m.element_type(None, "Path", {"Path", "Goal"}, is_room=False) == "coGoal"
     assert m.element_type(None, "Path", {"Path"}, is_room=False) == "Goal"
+    # "check the X" is a state check; "in the bin" a container, "in the kitchen" a room (Goal + Area)
+    rule, task = m.rule_for(plain, frozenset({"check"}))
+    assert task == "Checking_state" and m.element_type(rule, "Ground", {"Ground"}, is_room=False) == "Theme"
+    placing, _ = m.rule_for(Frame("Placing", (1,), (), 0))
+    assert m.element_type(placing, "Goal", {"Goal"}, is_room=False, inside=True) == "Containing_object"
+    assert m.element_type(placing, "Goal", {"Goal"}, is_room=True, inside=True) == "Goal"
+    assert m.also_types(None, "Goal", is_room=True) == ("Area",) and m.also_types(placing, "Goal", True) == ()
 
 
 def test_unmapped_frames_dropped_or_kept():
@@ -198,6 +205,9 @@ def test_italian_heads_adjectives_and_multiword_names():
     assert describe(ins) == [("Bringing", "porta", [("Theme", "libro rosso", [("isColour", "rosso")]),
                                                    ("Goal", "camera da letto", []), ("Area", "camera da letto", [])])]
     assert ins.split == "it"
+    # a spatial noun before a preposition is not the head, and "nel centro di" is no container
+    assert describe(got["huric/it/202"]) == [("Placing", "metti", [("Theme", "tazza", []),
+                                                                   ("Goal", "tavola", [("Relation", "centro")])])]
     assert ins.provenance.extra["language"] == "it" and ins.provenance.extra["subset"] is None
     assert ins.grounding == ()  # no lexicalGroundings in the file: no layer rather than an all-O one
     assert report.anomalies["element without semanticHead (head derived)"] >= 3
@@ -257,7 +267,7 @@ def test_import_validates_and_compares_with_the_readme(tmp_path):
 
 def test_readme_table_parsing_pairs_columns():
     t = parse_readme_tables((FIXTURES / "README.md").read_text())
-    assert t.examples == {"en": 4, "it": 1} and t.predicates == {"en": 6, "it": 1}
+    assert t.examples == {"en": 4, "it": 2} and t.predicates == {"en": 6, "it": 2}
     assert t.frames[("en", "Taking")] == 1 and t.frames[("en", "Attaching")] == 1
     assert t.elements[("en", "Bringing", "Beneficiary")] == 1 and t.elements[("en", "Taking", "Source")] == 1
     assert t.elements[("it", "Bringing", "Goal")] == 1
@@ -336,7 +346,7 @@ def test_language_and_subset_from_any_level_of_the_layout(tmp_path):
     by_subset, _ = convert(FIXTURES / "en" / "Mini")
     assert set(by_subset) == {"huric/en/Mini/101", "huric/en/Mini/102", "huric/en/Mini/103", "huric/en/Mini/104"}
     italian, _ = convert(FIXTURES / "it")
-    assert list(italian) == ["huric/it/201"]
+    assert list(italian) == ["huric/it/201", "huric/it/202"]
     loose = tmp_path / "loose"
     loose.mkdir()
     shutil.copy(FIXTURES / "en/Mini/101.hrc", loose / "101.hrc")

@@ -45,12 +45,14 @@ class ElementRule:
     """Where one HuRIC frame element goes: ``type`` normally, ``room`` when its head is a room,
     ``if_present[X]`` when the frame also has an element named X. ``None`` everywhere: no tagE slot.
     ``room_also`` is a second argument on the same span when the head is a room: tagE annotates "go to the
-    kitchen" with both a Goal and an Area on "kitchen"."""
+    kitchen" with both a Goal and an Area on "kitchen". ``inside`` is the type when the element starts with
+    a containment preposition and its head is no room ("put the can *in the bin*": Containing_object)."""
 
     type: str | None
     room: str | None = None
     if_present: tuple[tuple[str, str], ...] = ()
     room_also: str | None = None
+    inside: str | None = None
 
     @classmethod
     def parse(cls, value: Any, where: str) -> "ElementRule":
@@ -58,7 +60,7 @@ class ElementRule:
             return cls(value)
         if isinstance(value, dict) and "type" in value:
             return cls(value["type"], value.get("room"), tuple((value.get("if_present") or {}).items()),
-                       value.get("room_also"))
+                       value.get("room_also"), value.get("inside"))
         raise InputError(f"{where}: an element rule is null, a type name, or {{'type': ..., 'room': ..., "
                          f"'if_present': {{...}}}}, not {value!r}")
 
@@ -69,6 +71,7 @@ class FrameRule:
     elements: dict[str, ElementRule]
     when_element: tuple[tuple[str, "FrameRule"], ...] = ()
     approximate: bool = False
+    when_lemma: tuple[tuple[str, "FrameRule"], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,7 @@ class LanguageRules:
     nominal_modifier: frozenset[str]
     determiner: frozenset[str]
     articles: frozenset[str]
+    containment: frozenset[str]
     preposition: frozenset[str]
     pronoun_pos: frozenset[str]
     head_final: bool
@@ -93,16 +97,18 @@ class HuricMapping:
     languages: dict[str, LanguageRules]
     path: Path | None = None
 
-    def rule_for(self, frame: Frame) -> tuple[FrameRule | None, str | None]:
-        """The frame's rule (after a ``when_element`` switch) and the tagE task type, or (None, None)."""
+    def rule_for(self, frame: Frame, lemmas: frozenset[str] = frozenset()) -> tuple[FrameRule | None, str | None]:
+        """The frame's rule and the tagE task type, or (None, None). A ``when_element`` variant applies when
+        the frame has that element, else a ``when_lemma`` one when its lexical unit has that lemma."""
         rule = self.frames.get(frame.name)
         if rule is None:
             return None, None
         names = {e.name for e in frame.elements}
-        for element, variant in rule.when_element:
-            if element in names:
-                merged = {**rule.elements, **variant.elements}
-                return FrameRule(variant.task, merged, (), rule.approximate), variant.task
+        variants = [v for el, v in rule.when_element if el in names] + [v for lm, v in rule.when_lemma if lm in lemmas]
+        if variants:
+            variant = variants[0]
+            merged = {**rule.elements, **variant.elements}
+            return FrameRule(variant.task, merged, (), rule.approximate), variant.task
         return rule, rule.task
 
     def _element_rule(self, frame_rule: FrameRule | None, element: str) -> ElementRule | None:
@@ -114,10 +120,12 @@ class HuricMapping:
         return (rule.room_also,) if rule is not None and is_room and rule.room_also else ()
 
     def element_type(self, frame_rule: FrameRule | None, element: str, frame_elements: set[str],
-                     is_room: bool) -> str | None:
+                     is_room: bool, inside: bool = False) -> str | None:
         rule = self._element_rule(frame_rule, element)
         if rule is None:
             return None
+        if inside and not is_room and rule.inside:
+            return rule.inside
         for other, target in rule.if_present:
             if other in frame_elements:
                 return target
@@ -150,7 +158,9 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
             elements = {k: ElementRule.parse(v, f"{path}: frame {name}, element {k}")
                         for k, v in (spec.get("elements") or {}).items()}
             variants = tuple((el, frame_rule(f"{name}/{el}", v)) for el, v in (spec.get("when_element") or {}).items())
-            return FrameRule(spec.get("task"), elements, variants, bool(spec.get("approximate")))
+            by_lemma = tuple((lm.lower(), frame_rule(f"{name}/{lm}", v))
+                             for lm, v in (spec.get("when_lemma") or {}).items())
+            return FrameRule(spec.get("task"), elements, variants, bool(spec.get("approximate")), by_lemma)
 
         frames = {name: frame_rule(name, spec) for name, spec in data["frames"].items()}
         elements = {k: ElementRule.parse(v, f"{path}: element {k}") for k, v in data["elements"].items()}
@@ -164,6 +174,7 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
                 noun=frozenset(pos["noun"]), nominal_modifier=frozenset(pos["nominal_modifier"]),
                 determiner=frozenset(pos["determiner"]), preposition=frozenset(pos["preposition"]),
                 articles=frozenset(w.lower() for w in data.get("articles", {}).get(lang, ())),
+                containment=frozenset(w.lower() for w in data.get("containment", {}).get(lang, ())),
                 pronoun_pos=frozenset(pos["pronoun"]), head_final=bool(pos["head_final"]))
     except (KeyError, TypeError, AttributeError) as e:
         raise InputError(f"not a HuRIC mapping file (missing or malformed {e})", file=str(path),
@@ -302,6 +313,11 @@ class _Sentence:
     def is_pronoun(self, i: int) -> bool:
         return self.word(i) in self.rules.pronouns and (self.pos(i) in self.rules.pronoun_pos or not self.rules.pronoun_pos)
 
+    def is_spatial(self, i: int) -> bool:
+        """A spatial word followed by a preposition: "left" in "the left of", "centro" in "centro della"."""
+        return (self.word(i) in self.rules.spatial_words and i + 1 < len(self.tokens)
+                and self.pos(i + 1) in self.rules.preposition)
+
     def is_room(self, i: int) -> bool:
         return self.word(i) in self.rules.rooms or self.lemma(i) in self.rules.rooms
 
@@ -312,8 +328,9 @@ def _element_indices(sent: _Sentence, fe: FrameElement) -> list[int]:
 
 def find_head(sent: _Sentence, fe: FrameElement, anomalies: Counter) -> int:
     """The 0-based semantic head of an element: HuRIC's own when it lies inside the element, else the head
-    noun of the first noun run (its last noun in a head-final language like English, its first in Italian),
-    else a pronoun, else the last content word."""
+    noun of the first noun run (its last noun in a head-final language like English, its first in Italian)
+    that is not a spatial word before a preposition ("nel *centro* della tavola" is about the table), else
+    a pronoun, else the last content word."""
     idx = _element_indices(sent, fe)
     if fe.head is not None:
         h = sent.index_of.get(fe.head)
@@ -322,16 +339,17 @@ def find_head(sent: _Sentence, fe: FrameElement, anomalies: Counter) -> int:
         anomalies["semanticHead outside its element (head re-derived)"] += 1
     else:
         anomalies["element without semanticHead (head derived)"] += 1
-    run: list[int] = []
+    runs: list[list[int]] = []
     for i in idx:
         if sent.is_noun(i):
-            if run and i != run[-1] + 1:
-                break
-            run.append(i)
-        elif run:
-            break
-    if run:
-        return run[-1] if sent.rules.head_final else run[0]
+            if runs and runs[-1][-1] == i - 1:
+                runs[-1].append(i)
+            else:
+                runs.append([i])
+    for run in runs:
+        head = run[-1] if sent.rules.head_final else run[0]
+        if not sent.is_spatial(head) or run is runs[-1]:
+            return head
     for i in idx:
         if sent.pos(i) in sent.rules.pronoun_pos or sent.is_pronoun(i):
             return i
@@ -378,9 +396,8 @@ def spatial_modifiers(sent: _Sentence, fe: FrameElement, span: Span, head: int) 
     for i in _element_indices(sent, fe):
         if i >= span.start:
             break
-        kind = sent.rules.spatial_words.get(sent.word(i))
-        if kind and i + 1 < len(sent.tokens) and sent.pos(i + 1) in sent.rules.preposition:
-            out.append(Modifier(span=Span(start=i, end=i), type=kind))
+        if sent.is_spatial(i):
+            out.append(Modifier(span=Span(start=i, end=i), type=sent.rules.spatial_words[sent.word(i)]))
     return tuple(out)
 
 
@@ -473,8 +490,8 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
     all_args: list[_Arg] = []
     per_task: list[tuple[Task, list[_Arg]]] = []
     for frame in ex.frames:
-        frame_rule, task_type = mapping.rule_for(frame)
         lu = sorted(index_of[t] for t in frame.lexical_unit)
+        frame_rule, task_type = mapping.rule_for(frame, frozenset(sent.lemma(i) for i in lu))
         frame_record = {"frame": frame.name, "lexical_unit": [lu[0], lu[-1]], "elements": []}
         frames_out.append(frame_record)
         keep = task_type is not None or options.keep_unmapped
@@ -494,7 +511,9 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
             frame_record["elements"].append({"element": fe.name, "start": idx[0], "end": idx[-1], "head": head})
             if not keep:
                 continue
-            arg_type = mapping.element_type(frame_rule, fe.name, names, sent.is_room(head))
+            # "in the bin" is a container, "in front of the door" is not
+            inside = sent.word(idx[0]) in rules.containment and not any(sent.is_spatial(i) for i in idx if i < head)
+            arg_type = mapping.element_type(frame_rule, fe.name, names, sent.is_room(head), inside)
             if arg_type is None:
                 report.elements_unmapped[fe.name] += 1
                 unmapped = True
