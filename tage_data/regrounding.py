@@ -270,7 +270,7 @@ class Regrounder:
         if result.needs_review:
             if ins.tasks:
                 update["status"] = Status.needs_review
-            what = ", ".join(f"{a.phrase!r} {a.how}" for a in result.problems) or "; ".join(conflict_notes)
+            what = ", ".join(dict.fromkeys(f"{a.phrase!r} {a.how}" for a in result.problems)) or "; ".join(conflict_notes)
             update["notes"] = notes + (f"{NOTE_PREFIX}{self.vocabulary.key}: review {what}",)
         return ins.model_copy(update=update), result
 

@@ -38,8 +38,8 @@ def ground(
     if r.needs_review:
         msg.warn(f"{r.needs_review} instructions marked needs_review (ungrounded or ambiguous arguments):")
         for outcome in r.reviews[:show]:
-            what = "; ".join(f"{a.phrase!r} {a.how}" + (f" ({'/'.join(a.candidates)})" if a.candidates else "")
-                             for a in outcome.problems)
+            what = "; ".join(dict.fromkeys(f"{a.phrase!r} {a.how}" + (f" ({'/'.join(a.candidates)})" if a.candidates else "")
+                                           for a in outcome.problems))  # a span with two types: once
             msg.warn(f"  {outcome.id}: {what or '; '.join(outcome.conflicts)}")
     if not r.installed:
         msg.warn(f"{r.vocabulary} is not in schemas/vocabularies: `tage validate` will report the new layer "
