@@ -412,3 +412,44 @@ def test_tage_span_lies_inside_its_element_around_its_head(case):
     assert span.start <= head <= span.end
     if span.start < head:
         assert tokens[span.start].surface not in rules.articles  # no leading article before the head
+
+
+# --------------------------------------------------------------------------------------------- damaged files
+
+FIXTURE_BYTES = [(FIXTURES / p).read_bytes() for p in ("en/Mini/101.hrc", "en/Mini/103.hrc", "it/201.hrc")]
+
+
+@st.composite
+def damaged(draw):
+    data = bytearray(draw(st.sampled_from(FIXTURE_BYTES)))
+    for _ in range(draw(st.integers(0, 3))):
+        i = draw(st.integers(0, len(data) - 1))
+        data[i] = draw(st.sampled_from(b'<>"=/ 0123456789x'))
+    cut = draw(st.integers(1, len(data)))
+    return bytes(data[:cut]) if draw(st.booleans()) else bytes(data)
+
+
+@settings(max_examples=300, deadline=None)
+@given(damaged())
+def test_a_damaged_file_is_either_converted_or_reported(data):
+    from tage_data.converters.huric_xml import _Reader
+
+    try:
+        root, lines = parse_xml(data, "x.hrc")
+        ex = _Reader(root, lines, "x.hrc").read()
+    except HuricFileError as e:
+        assert e.file == "x.hrc" and e.message
+        return
+    report = HuricReport()
+    from tage_data.converters.huric import convert_example, load_type_map
+
+    ins = convert_example(ex, Path("en/X/x.hrc"), HuricOptions(resolve_pronouns=True), load_mapping(),
+                          load_type_map("tage-release@1"), report)
+    assert len(ins.tokens) == len(ex.tokens)
+
+
+def test_unknown_encoding_is_reported_not_raised():
+    data = (FIXTURES / "en/Mini/101.hrc").read_bytes().replace(b"UTF-8", b"U0F-8", 1)
+    with pytest.raises(HuricFileError) as e:
+        parse_xml(data, "enc.hrc")
+    assert e.value.line == 1 and "decode" in e.value.message

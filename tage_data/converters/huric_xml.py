@@ -108,6 +108,9 @@ def parse_xml(data: bytes, file: str) -> tuple[Element, dict[int, int]]:
         raise HuricFileError("refused: the file references an external resource", file=file,
                              line=parser.parser.CurrentLineNumber,
                              fix="remove the external reference; a converter never fetches anything") from None
+    except (LookupError, UnicodeError) as e:  # an unknown or wrong encoding in the XML declaration
+        raise HuricFileError(f"cannot decode the file ({e})", file=file, line=1,
+                             fix='HuRIC files are UTF-8: <?xml version="1.0" encoding="UTF-8"?>') from None
     except ParseError as e:
         line, col = e.position
         raise HuricFileError(f"invalid or truncated XML ({_expat_message(e)}, column {col + 1})", file=file,
