@@ -27,6 +27,7 @@ from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
+from pathlib import Path
 
 from .errors import InputError
 from .grounding import Chunk, chunks, grounding_of, tags_from_chunks
@@ -223,10 +224,27 @@ class GroundReport:
                 "unmatched_phrases": dict(self.unmatched_phrases.most_common(50))}
 
 
+def check_vocabulary_file(vocabulary: Vocabulary) -> None:
+    """``lexicon`` and ``maps_from`` must be lists of strings. (``Vocabulary.from_file`` would turn a lone
+    string "sofa" into the letters s, o, f, a.)"""
+    if vocabulary.path is None:
+        return
+    import json
+
+    data = json.loads(Path(vocabulary.path).read_text(encoding="utf-8"))
+    for c in data.get("classes", ()):
+        for key in ("lexicon", "maps_from"):
+            value = c.get(key, [])
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise InputError(f"class {c.get('name')!r}: {key!r} must be a list of strings, not {value!r}",
+                                 file=str(vocabulary.path), fix=f'write "{key}": ["...", "..."]')
+
+
 class Regrounder:
     """Builds the layer of one vocabulary for instructions; keep one per run (it caches lemmas)."""
 
     def __init__(self, vocabulary: Vocabulary, object_arguments: frozenset[str] = OBJECT_ARGUMENTS):
+        check_vocabulary_file(vocabulary)
         self.vocabulary = vocabulary
         self.lemmatizer = Lemmatizer()
         self.lexicon = Lexicon(vocabulary, self.lemmatizer)
@@ -355,7 +373,6 @@ def reground(instructions: Iterable[Instruction], vocabulary: str | Vocabulary,
 def ground_corpus(corpus, vocabulary: str, out) -> GroundReport:
     """Read a corpus, rebuild its ``vocabulary`` layer, write it to ``out`` with ``grounding-report.jsonl``."""
     import json
-    from pathlib import Path
 
     from .atomic import atomic_write
     from .corpus import iter_instructions, load_manifest_or_none, write_corpus

@@ -162,6 +162,11 @@ def test_vocabulary_problems_are_clear(tmp_path):
     with pytest.raises(InputError) as e:
         Regrounder(load_vocabulary(str(unknown)))
     assert "nope@3" in e.value.message
+    lone = tmp_path / "lone.json"
+    lone.write_text(json.dumps({"name": "l", "version": "1", "classes": [{"name": "Sofa", "lexicon": "couch"}]}))
+    with pytest.raises(InputError) as e:
+        Regrounder(load_vocabulary(str(lone)))
+    assert "list of strings" in e.value.message and e.value.file == str(lone)
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
