@@ -17,7 +17,8 @@ anything else is *ambiguous*. An argument that the old layer grounded but the ne
 are marked ``needs_review`` and listed in the report, so an annotator works through exactly them.
 
 The task layer is never touched, old layers are kept, and the new layer is rebuilt from scratch on every
-run: running it twice gives the same corpus.
+run: running it twice gives the same corpus. With ``keep_existing`` an argument that the corpus already
+grounds under the new vocabulary (an annotator's correction, say) keeps that label.
 """
 
 from __future__ import annotations
@@ -158,7 +159,7 @@ class ArgumentOutcome:
     type: str
     phrase: str
     label: str  # the new class, or the unknown label
-    how: str  # "map", "lexicon", "map+lexicon", "ambiguous", "ungrounded", "unk"
+    how: str  # "map", "lexicon", "map+lexicon", "kept", "ambiguous", "ungrounded", "unk"
     old: dict[str, str] = field(default_factory=dict)  # old vocabulary -> old class
     candidates: tuple[str, ...] = ()
 
@@ -209,7 +210,7 @@ class GroundReport:
 
     @property
     def grounded(self) -> int:
-        return sum(self.how[k] for k in ("map", "lexicon", "map+lexicon"))
+        return sum(self.how[k] for k in ("map", "lexicon", "map+lexicon", "kept"))
 
     @property
     def coverage_of_old(self) -> float:
@@ -243,9 +244,11 @@ def check_vocabulary_file(vocabulary: Vocabulary) -> None:
 class Regrounder:
     """Builds the layer of one vocabulary for instructions; keep one per run (it caches lemmas)."""
 
-    def __init__(self, vocabulary: Vocabulary, object_arguments: frozenset[str] = OBJECT_ARGUMENTS):
+    def __init__(self, vocabulary: Vocabulary, object_arguments: frozenset[str] = OBJECT_ARGUMENTS,
+                 keep_existing: bool = False):
         check_vocabulary_file(vocabulary)
         self.vocabulary = vocabulary
+        self.keep_existing = keep_existing  # an existing label of this vocabulary wins (hand corrections)
         self.lemmatizer = Lemmatizer()
         self.lexicon = Lexicon(vocabulary, self.lemmatizer)
         self.class_map = ClassMap.of(vocabulary)
@@ -259,6 +262,9 @@ class Regrounder:
         words = [normalise_word(t) for t in ins.tokens]
         lemmas = self.lemmatizer.lemmas(words)
         old_layers = self._old_layers(ins)
+        existing = ins.layer(self.vocabulary.key) if self.keep_existing else None
+        if existing is not None and (existing.vocabulary != self.vocabulary.key or len(existing.tags) != len(ins.tokens)):
+            existing = None
         unknown = self.vocabulary.unknown
         outcomes: list[ArgumentOutcome] = []
         items: list[tuple[Span, str]] = []
@@ -273,7 +279,8 @@ class Regrounder:
                     outcomes.append(ArgumentOutcome(ti, ai, arg.type, prev.phrase, prev.label, prev.how,
                                                     prev.old, prev.candidates))
                     continue
-                outcome, chunk = self._decide(ti, ai, arg.type, span, ins, words, lemmas, old_layers, unknown)
+                outcome, chunk = self._decide(ti, ai, arg.type, span, ins, words, lemmas, old_layers, unknown,
+                                              existing)
                 decided[span] = outcome
                 outcomes.append(outcome)
                 if chunk is not None:
@@ -293,9 +300,14 @@ class Regrounder:
         return ins.model_copy(update=update), result
 
     def _decide(self, ti: int, ai: int, arg_type: str, span: Span, ins: Instruction, words: list[str],
-                lemmas: list[str], old_layers: list[GroundingLayer], unknown: str
-                ) -> tuple[ArgumentOutcome, Span | None]:
+                lemmas: list[str], old_layers: list[GroundingLayer], unknown: str,
+                existing: GroundingLayer | None = None) -> tuple[ArgumentOutcome, Span | None]:
         phrase = ins.phrase(span)
+        if existing is not None:
+            label = grounding_of(existing, span, unknown)
+            if label != unknown and label in self.vocabulary:
+                chunk = _chunk_inside(chunks(existing.tags), span, label)
+                return ArgumentOutcome(ti, ai, arg_type, phrase, label, "kept"), chunk
         old: dict[str, str] = {}
         from_map: set[str] = set()
         old_chunk: Span | None = None
@@ -343,10 +355,10 @@ def _chunk_inside(found: list[Chunk], span: Span, label: str) -> Span | None:
 
 
 def reground(instructions: Iterable[Instruction], vocabulary: str | Vocabulary,
-             report: GroundReport | None = None) -> Iterator[Instruction]:
+             report: GroundReport | None = None, keep_existing: bool = False) -> Iterator[Instruction]:
     """Every instruction with its layer for ``vocabulary`` rebuilt; outcomes are added to ``report``."""
     vocab = vocabulary if isinstance(vocabulary, Vocabulary) else load_vocabulary(vocabulary)
-    grounder = Regrounder(vocab)
+    grounder = Regrounder(vocab, keep_existing=keep_existing)
     report = report if report is not None else GroundReport(vocab.key)
     report.vocabulary = vocab.key
     for ins in instructions:
@@ -370,7 +382,7 @@ def reground(instructions: Iterable[Instruction], vocabulary: str | Vocabulary,
         yield new
 
 
-def ground_corpus(corpus, vocabulary: str, out) -> GroundReport:
+def ground_corpus(corpus, vocabulary: str, out, keep_existing: bool = False) -> GroundReport:
     """Read a corpus, rebuild its ``vocabulary`` layer, write it to ``out`` with ``grounding-report.jsonl``."""
     import json
 
@@ -390,7 +402,7 @@ def ground_corpus(corpus, vocabulary: str, out) -> GroundReport:
     name = manifest.name if manifest is not None else corpus.stem
     report = GroundReport(vocab.key)
     report.installed = is_installed(vocab)
-    write_corpus(out, reground(iter_instructions(corpus), vocab, report), name=name, **fields)
+    write_corpus(out, reground(iter_instructions(corpus), vocab, report, keep_existing), name=name, **fields)
     with atomic_write(out / "grounding-report.jsonl") as f:
         f.write(json.dumps({"summary": report.summary()}, ensure_ascii=False) + "\n")
         for r in report.reviews:

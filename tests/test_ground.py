@@ -119,6 +119,22 @@ def test_task_layer_and_old_layers_untouched(grounder):
     assert [g.vocabulary for g in new.grounding] == [OLD, "test-home@1"]
 
 
+def test_keep_existing_keeps_hand_corrections(vocab_path):
+    keeper = Regrounder(load_vocabulary(vocab_path), keep_existing=True)
+    ins = make("grab the shiny one", [(2, 3, "Theme")], old=[(2, 3, "cup")])
+    first, outcome = keeper.ground(ins)
+    assert outcome.arguments[0].how == "ambiguous"
+    fixed_tags = ("O", "O", "B-Mug", "I-Mug")  # an annotator decides: it is a mug
+    fixed = first.model_copy(update={"grounding": (first.grounding[0], GroundingLayer(vocabulary="test-home@1",
+                                                                                        tags=fixed_tags)),
+                                     "status": Status.done})
+    again, outcome = keeper.ground(fixed)
+    assert outcome.arguments[0].how == "kept" and labels(again) == ["Mug"]
+    assert again.status == Status.done and again.layer("test-home").tags == fixed_tags
+    assert not any(n.startswith("ground test-home@1") for n in again.notes)
+    assert keeper.ground(again)[0] == again
+
+
 def test_no_tasks_never_marked_needs_review(grounder):
     ins = Instruction(id="x", text="hello robot", tokens=("hello", "robot"), status=Status.todo)
     new, _ = grounder.ground(ins)

@@ -16,6 +16,8 @@ def ground(
                                             "or a vocabulary .json file with lexicon and maps_from.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically), "
                                          "with grounding-report.jsonl.")],
+    keep_existing: Annotated[bool, typer.Option("--keep-existing", help="Keep the labels an existing layer of "
+                                                "this vocabulary already gives (e.g. an annotator's fixes).")] = False,
     show: Annotated[int, typer.Option(help="How many instructions needing review to list.")] = 10,
 ) -> None:
     """Build the grounding layer for a new detector vocabulary from each argument's old grounding (through
@@ -23,7 +25,7 @@ def ground(
     instructions with an ungrounded or ambiguous argument are marked needs_review and listed in the report."""
     from ...regrounding import ground_corpus
 
-    r = ground_corpus(corpus, vocabulary, output)
+    r = ground_corpus(corpus, vocabulary, output, keep_existing=keep_existing)
     pct = (100 * r.grounded / r.arguments) if r.arguments else 0.0
     msg.good(f"grounded {r.grounded} of {r.arguments} arguments ({pct:.1f} %) in {r.instructions} instructions "
              f"against {r.vocabulary} into {output}")
