@@ -184,11 +184,12 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
 
 @dataclass(frozen=True)
 class TypeMap:
-    """HuRIC entity types onto a detector vocabulary (``vocabulary`` None: the types are the vocabulary)."""
+    """HuRIC entity types onto a detector vocabulary; with ``own`` the types are the vocabulary's classes."""
 
     vocabulary: str
     types: dict[str, str | None]  # normalised type name -> class (None: no class)
     own: bool = False
+    classes: frozenset[str] = frozenset()  # with ``own``: the types the vocabulary file lists
 
     @staticmethod
     def normalise(name: str) -> str:
@@ -199,7 +200,7 @@ class TypeMap:
         if not entity_type:
             return None, "entity has no type"
         if self.own:
-            return entity_type, ""
+            return (entity_type, "") if entity_type in self.classes else (None, "type not in the vocabulary")
         key = self.normalise(entity_type)
         if key not in self.types:
             return None, "type not in the type map"
@@ -212,7 +213,7 @@ def load_type_map(vocabulary: str, path: Path | None = None) -> TypeMap:
     ``path`` or ``schemas/mappings/huric-types-<vocabulary name>.json``."""
     if vocabulary.split("@", 1)[0] == OWN_VOCABULARY and path is None:
         vocab = load_vocabulary(vocabulary)
-        return TypeMap(vocab.key, {}, own=True)
+        return TypeMap(vocab.key, {}, own=True, classes=vocab.class_names)
     vocab = load_vocabulary(vocabulary)
     path = Path(path) if path else schemas_dir() / "mappings" / f"huric-types-{vocab.name}.json"
     data = _read_json(path)
