@@ -320,3 +320,25 @@ def test_balanced_sample_of_300_from_the_real_corpus(shared_alfred, tmp_path):
     assert report.written == 300
     # train has the 7 task types and no 'none' group: 300 = 6 x 43 + 42
     assert sorted(report.by_task_type.values()) == [42, 43, 43, 43, 43, 43, 43]
+
+
+# --- the chunk cache gives spaCy's own tokens ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def spacy_tokenizer():
+    from tage_data.converters.alfred import english_tokenizer
+
+    return english_tokenizer()
+
+
+CHUNK = st.text(alphabet="abcXYZ019.,;:!?'\"()-/$%&@#*", min_size=1, max_size=10)
+
+
+@given(st.lists(st.lists(CHUNK, min_size=1, max_size=8).map(" ".join), min_size=1, max_size=5))
+def test_chunk_cache_matches_whole_sentence_tokenization(spacy_tokenizer, texts):
+    from tage_data.converters.alfred import ChunkCachedTokenizer, tokens_of
+
+    cached = ChunkCachedTokenizer(spacy_tokenizer, max_entries=3)
+    assert cached.by_chunk
+    assert cached.tokenize_many(texts) == [tokens_of(spacy_tokenizer(t)) for t in texts]
+    assert cached.tokenize_many(texts) == [tokens_of(spacy_tokenizer(t)) for t in texts]  # from the cache

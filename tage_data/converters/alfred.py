@@ -16,7 +16,8 @@ turns every sentence into an :class:`Instruction` with status ``todo``:
 
 Two streaming passes over the input keep memory flat in the size of the corpus: the first only counts
 (a 16-byte digest per distinct sentence), the second tokenises the chosen sentences in batches and writes
-them. Each distinct sentence is tokenised once.
+them. Each distinct sentence is tokenised once, and spaCy runs once per distinct space-separated chunk
+(:class:`ChunkCachedTokenizer`).
 """
 
 from __future__ import annotations
@@ -371,6 +372,42 @@ def english_tokenizer():
     return spacy.blank("en").tokenizer
 
 
+class ChunkCachedTokenizer:
+    """spaCy's tokenizer, applied once per distinct space-separated chunk.
+
+    spaCy's tokenizer splits on spaces first and tokenises each chunk on its own (prefixes, suffixes,
+    infixes, exceptions), so a sentence's tokens are the concatenation of its chunks' tokens, unless a
+    tokenizer exception itself contains a space: then this class tokenises whole sentences instead. ALFRED
+    has about 4,400 distinct chunks in 198,000 sentences, so the cache turns most tokenizer calls into
+    lookups. Uncached chunks go through ``tokenizer.pipe`` in batches. The cache is cleared when it reaches
+    ``max_entries``, which bounds memory on any input.
+    """
+
+    def __init__(self, tokenizer=None, max_entries: int = 200_000):
+        self.tokenizer = tokenizer or english_tokenizer()
+        self.max_entries = max_entries
+        self.cache: dict[str, tuple[str, ...]] = {}
+        self.by_chunk = not any(" " in k and k != " " for k in getattr(self.tokenizer, "rules", None) or {})
+
+    def tokenize_many(self, texts: list[str]) -> list[list[str]]:
+        """Tokens of each text (whitespace already collapsed to single spaces)."""
+        if not self.by_chunk:
+            return [tokens_of(doc) for doc in self.tokenizer.pipe(texts, batch_size=BATCH)]
+        if len(self.cache) > self.max_entries:
+            self.cache.clear()
+        todo = list(dict.fromkeys(c for t in texts for c in t.split(" ") if c and c not in self.cache))
+        for chunk, doc in zip(todo, self.tokenizer.pipe(todo, batch_size=BATCH)):
+            self.cache[chunk] = tuple(tokens_of(doc))
+        out = []
+        for t in texts:
+            toks: list[str] = []
+            for c in t.split(" "):
+                if c:
+                    toks += self.cache[c]
+            out.append(toks)
+        return out
+
+
 def tokens_of(doc) -> list[str]:
     """Non-space tokens; a token holding whitespace (not produced after normalising, but the data model
     forbids it) is split on it."""
@@ -400,7 +437,7 @@ def _instruction(s: Sentence, tokens: list[str], count: int, duplicates: list[st
 
 
 def iter_alfred(path: Path | str, selection: Selection = Selection(), *, mode: str = "space", fold: bool = True,
-                report: ImportReport | None = None, tokenizer=None) -> Iterator[Instruction]:
+                report: ImportReport | None = None, tokenizer: ChunkCachedTokenizer | None = None) -> Iterator[Instruction]:
     """Stream the queue's instructions in input order (first occurrence of each folded sentence)."""
     _check_mode(mode)
     bad_fields = selection.fields - set(FIELDS)
@@ -413,14 +450,14 @@ def iter_alfred(path: Path | str, selection: Selection = Selection(), *, mode: s
     report = report if report is not None else ImportReport()
     pool = _survey(path, selection, mode, fold, report)
     chosen = _sample(pool, selection)
-    tokenizer = tokenizer or english_tokenizer()
+    tokenizer = tokenizer or ChunkCachedTokenizer()
     emitted: set[bytes] = set()
     batch: list[tuple[Sentence, bytes, str]] = []
 
     def flush() -> Iterator[Instruction]:
-        docs = tokenizer.pipe((" ".join(text.split()) for _, _, text in batch), batch_size=BATCH)
-        for (s, key, _), doc in zip(batch, docs):
-            ins = _instruction(s, tokens_of(doc), pool.counts[key], pool.duplicates.get(key))
+        token_lists = tokenizer.tokenize_many([" ".join(text.split()) for _, _, text in batch])
+        for (s, key, _), tokens in zip(batch, token_lists):
+            ins = _instruction(s, tokens, pool.counts[key], pool.duplicates.get(key))
             report.written += 1
             report.by_split[str(ins.split)] += 1
             report.by_task_type[s.trial.group] += 1
