@@ -1,0 +1,29 @@
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..app import export_app
+from ._export_report import report_export
+
+
+@export_app.command("seq2seq")
+def export_seq2seq(
+    corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.jsonl or <split>.tsv files (replaced atomically).")],
+    vocabulary: Annotated[str, typer.Option(help="Grounding layer for the argument labels in the target.")] = "tage-release@1",
+    format: Annotated[str, typer.Option("--format", "-f", help="jsonl ({id, source, target} per line) or tsv.")] = "jsonl",
+) -> None:
+    """Source/target pairs for BART/T5 fine-tuning: the tokens, and the tagE seq2seq string
+    ("placing : put , theme : book :book ; ...").
+
+    DROPS: modifiers; token positions (phrases only); case in the target; grounding layers other than
+    --vocabulary and chunk extents (one label per argument, 'unk' where none); status, provenance, annotator,
+    timestamps, notes. Skips (and lists) instructions without tasks and those whose phrases hold ',', ';' or ':'.
+    """
+    from ...corpus import iter_instructions
+    from ...exports.seq2seq import export_seq2seq as run
+
+    report_export(run(iter_instructions(corpus), output, vocabulary=vocabulary, fmt=format), output, f".{format}")

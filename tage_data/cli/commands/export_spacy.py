@@ -1,0 +1,25 @@
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..app import export_app
+from ._export_report import report_export
+
+
+@export_app.command("spacy")
+def export_spacy(
+    corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.spacy DocBin files (replaced atomically).")],
+    vocabulary: Annotated[str, typer.Option(help="The grounding layer that becomes doc.ents.")] = "tage-release@1",
+) -> None:
+    """spaCy DocBin files: the --vocabulary grounding layer as doc.ents; tasks, arguments and modifiers as
+    span groups ("tasks", "arguments", "modifiers", linked by span-group attrs); other grounding layers as
+    "grounding:<name@version>" span groups; everything else in doc.user_data["tage"]. Keeps everything:
+    `tage import spacy` reads it back to the same instructions."""
+    from ...corpus import iter_instructions
+    from ...exports.docbin import export_docbin
+
+    report_export(export_docbin(iter_instructions(corpus), output, vocabulary=vocabulary), output, ".spacy")

@@ -1,0 +1,139 @@
+"""A Hugging Face ``datasets.DatasetDict`` saved to disk: one ``Dataset`` per split, every field kept.
+
+Columns: ``id``, ``text``, ``tokens``, ``tasks`` (list of {start, end, type, arguments: list of {start, end,
+type, modifiers: list of {start, end, type}}}), ``grounding`` (list of {vocabulary, tags}), ``split``,
+``status``, ``provenance`` (the Provenance as a JSON string: its ``extra`` is a free dictionary that Arrow
+cannot type), ``annotator``, ``updated_at`` (ISO 8601) and ``notes``. Spans are 0-based and inclusive, as in
+the canonical format. :func:`load_hf_datasets` reads it back to the same instructions.
+
+The ``datasets`` package is optional and imported only here, when used.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterable, Iterator
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError, TageError
+from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
+from .common import ExportReport, export_folder, split_key, write_info
+
+FORMAT = "hf-datasets"
+DROPS = "nothing: every field of every instruction is kept"
+_SPLIT_NAME = re.compile(r"\w+(\.\w+)*")
+
+
+def require_datasets():
+    try:
+        import datasets
+    except ImportError:
+        raise TageError("the Hugging Face `datasets` package is not installed (it is optional)",
+                        fix="pip install datasets   (then run the command again)") from None
+    if hasattr(datasets, "disable_progress_bars"):
+        datasets.disable_progress_bars()
+    return datasets
+
+
+def features(datasets):
+    Value = datasets.Value
+    List = getattr(datasets, "List", None) or (lambda f: [f])  # datasets < 4 spells a list of structs [f]
+    span = {"start": Value("int32"), "end": Value("int32"), "type": Value("string")}
+    modifier = dict(span)
+    argument = {**span, "modifiers": List(modifier)}
+    task = {**span, "arguments": List(argument)}
+    return datasets.Features({
+        "id": Value("string"), "text": Value("string"), "tokens": List(Value("string")),
+        "tasks": List(task), "grounding": List({"vocabulary": Value("string"), "tags": List(Value("string"))}),
+        "split": Value("string"), "status": Value("string"), "provenance": Value("string"),
+        "annotator": Value("string"), "updated_at": Value("string"), "notes": List(Value("string")),
+    })
+
+
+def _span(x) -> dict:
+    return {"start": x.span.start, "end": x.span.end, "type": x.type}
+
+
+def row_of(ins: Instruction) -> dict[str, Any]:
+    return {
+        "id": ins.id, "text": ins.text, "tokens": list(ins.tokens),
+        "tasks": [{**_span(t), "arguments": [{**_span(a), "modifiers": [_span(m) for m in a.modifiers]}
+                                             for a in t.arguments]} for t in ins.tasks],
+        "grounding": [{"vocabulary": g.vocabulary, "tags": list(g.tags)} for g in ins.grounding],
+        "split": ins.split, "status": ins.status.value,
+        "provenance": ins.provenance.model_dump_json() if ins.provenance is not None else None,
+        "annotator": ins.annotator, "updated_at": ins.updated_at.isoformat() if ins.updated_at else None,
+        "notes": list(ins.notes),
+    }
+
+
+def instruction_of(row: dict[str, Any]) -> Instruction:
+    def span(d) -> Span:
+        return Span(start=d["start"], end=d["end"])
+
+    return Instruction(
+        id=row["id"], text=row["text"], tokens=tuple(row["tokens"]),
+        tasks=tuple(Task(span=span(t), type=t["type"], arguments=tuple(
+            Argument(span=span(a), type=a["type"], modifiers=tuple(Modifier(span=span(m), type=m["type"])
+                                                                     for m in a["modifiers"]))
+            for a in t["arguments"])) for t in row["tasks"]),
+        grounding=tuple(GroundingLayer(vocabulary=g["vocabulary"], tags=tuple(g["tags"])) for g in row["grounding"]),
+        split=row["split"], status=row["status"],
+        provenance=Provenance.model_validate_json(row["provenance"]) if row["provenance"] is not None else None,
+        annotator=row["annotator"],
+        updated_at=datetime.fromisoformat(row["updated_at"]) if row["updated_at"] is not None else None,
+        notes=tuple(row["notes"]),
+    )
+
+
+def dataset_split_name(split: str | None) -> str:
+    """The DatasetDict key: the split itself where ``datasets`` accepts it (``\\w+(\\.\\w+)*``)."""
+    key = split_key(split)
+    if not _SPLIT_NAME.fullmatch(key):
+        raise InputError(f"split {key!r} is not a name a DatasetDict accepts",
+                         fix="use letters, digits, '_' and '.' in split names")
+    return key
+
+
+def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str) -> ExportReport:
+    """Save a DatasetDict at ``out``. Rows of a split are held in memory until it is built."""
+    datasets = require_datasets()
+    rows: dict[str, list[dict]] = {}
+    for ins in instructions:
+        rows.setdefault(dataset_split_name(ins.split), []).append(row_of(ins))
+    report = ExportReport()
+    feats = features(datasets)
+    dd = datasets.DatasetDict({
+        name: datasets.Dataset.from_dict({col: [r[col] for r in split_rows] for col in feats}, features=feats)
+        for name, split_rows in rows.items()})
+    for name, split_rows in rows.items():
+        report.written[name] = len(split_rows)
+    with export_folder(out, FORMAT) as tmp:
+        dd.save_to_disk(str(tmp / "dataset"))
+        write_info(tmp, FORMAT, report, DROPS, datasets_version=datasets.__version__)
+    return report
+
+
+def load_hf_datasets(path: Path | str) -> Iterator[Instruction]:
+    """The instructions of an export folder (or of any DatasetDict folder with these columns), split by split."""
+    datasets = require_datasets()
+    path = Path(path)
+    target = path / "dataset" if (path / "dataset").is_dir() else path
+    try:
+        dd = datasets.load_from_disk(str(target))
+    except FileNotFoundError as e:
+        raise InputError(f"not a saved Hugging Face dataset: {e}", file=str(path),
+                         fix="pass a folder written by `tage export hf-datasets`") from None
+    parts = dd.values() if isinstance(dd, datasets.DatasetDict) else [dd]
+    for ds in parts:
+        missing = [c for c in ("id", "text", "tokens", "tasks", "grounding") if c not in ds.column_names]
+        if missing:
+            raise InputError(f"dataset lacks the columns {', '.join(missing)}", file=str(path))
+        for i, row in enumerate(ds):
+            try:
+                yield instruction_of(row)
+            except (KeyError, ValueError, TypeError) as e:
+                raise InputError(f"row {i} is not a tagE instruction: {e}", file=str(target)) from None

@@ -1,0 +1,125 @@
+"""Source/target pairs for BART/T5 fine-tuning: the instruction and its tagE seq2seq string.
+
+One file per split, JSON Lines (``{"id", "source", "target"}``) or TSV (``id<TAB>source<TAB>target`` under a
+header). ``source`` is the tokens joined by spaces, ``target`` the release's seq2seq notation
+(``placing : put , theme : book :book ; ...``) with groundings from one layer.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..codecs.seq2seq import Seq2SeqTask, parse_seq2seq, write_seq2seq
+from ..errors import InputError, ParseError
+from ..inventory import DEFAULT_VOCABULARY
+from ..model import Instruction
+from ..release import instruction_to_seq2seq
+from .common import ExportReport, export_folder, split_files, split_key, write_info
+
+FORMAT = "seq2seq"
+FORMATS = ("jsonl", "tsv")
+DROPS = ("modifiers; token positions (a phrase is written, not its span); letter case in the target; "
+         "grounding layers other than the chosen one, and the extent of its chunks (one label per argument, "
+         "'unk' where none); status, provenance, annotator, timestamps and notes. Instructions without tasks "
+         "are skipped, and so are those whose phrases hold ',', ';' or ':' (the notation cannot write them).")
+
+
+@dataclass(frozen=True)
+class Pair:
+    id: str
+    source: str
+    target: tuple[Seq2SeqTask, ...]
+
+
+def pair_of(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY) -> tuple[str, str]:
+    """(source, target) of one annotated instruction; ValueError when the target cannot be written or would
+    not read back (a phrase holding a separator, a type that is not a lowercase name)."""
+    target = write_seq2seq(instruction_to_seq2seq(ins, vocabulary))
+    try:
+        parse_seq2seq(target)
+    except ParseError as e:
+        raise ValueError(f"the target would not read back: {e.message}") from None
+    return " ".join(ins.tokens), target
+
+
+def export_seq2seq(instructions: Iterable[Instruction], out: Path | str, *, vocabulary: str = DEFAULT_VOCABULARY,
+                   fmt: str = "jsonl") -> ExportReport:
+    if fmt not in FORMATS:
+        raise InputError(f"unknown seq2seq file format {fmt!r}", fix=f"use one of {', '.join(FORMATS)}")
+    report = ExportReport()
+    with export_folder(out, FORMAT) as tmp:
+        handles: dict[str, object] = {}
+        try:
+            for ins in instructions:
+                if not ins.tasks:
+                    report.skipped.append((ins.id, "no tasks (unannotated)"))
+                    continue
+                if fmt == "tsv" and any(c in ins.id for c in "\t\r\n"):
+                    report.skipped.append((ins.id, "id holds a tab or newline"))
+                    continue
+                try:
+                    source, target = pair_of(ins, vocabulary)
+                except ValueError as e:
+                    report.skipped.append((ins.id, str(e)))
+                    continue
+                key = split_key(ins.split)
+                fh = handles.get(key)
+                if fh is None:
+                    fh = handles[key] = open(tmp / f"{key}.{fmt}", "w", encoding="utf-8", newline="\n")
+                    if fmt == "tsv":
+                        fh.write("id\tsource\ttarget\n")
+                if fmt == "jsonl":
+                    fh.write(json.dumps({"id": ins.id, "source": source, "target": target}, ensure_ascii=False) + "\n")
+                else:
+                    fh.write(f"{ins.id}\t{source}\t{target}\n")
+                report.written[key] += 1
+        finally:
+            for fh in handles.values():
+                fh.close()
+        write_info(tmp, FORMAT, report, DROPS, file_format=fmt, vocabulary=vocabulary)
+    return report
+
+
+def read_seq2seq_export(path: Path | str) -> Iterator[Pair]:
+    """The pairs of an export folder (or one of its files), targets parsed back into tasks."""
+    path = Path(path)
+    if path.is_dir():
+        from .common import read_info
+
+        files = split_files(path, f".{read_info(path, FORMAT).get('file_format', 'jsonl')}", FORMAT)
+    else:
+        files = [path]
+    for file in files:
+        yield from _read_file(file)
+
+
+def _read_file(file: Path) -> Iterator[Pair]:
+    tsv = file.suffix == ".tsv"
+    try:
+        fh = open(file, encoding="utf-8", newline="\n")
+    except OSError as e:
+        raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
+    with fh:
+        for lineno, line in enumerate(fh, 1):
+            line = line.rstrip("\n")
+            if not line or (tsv and lineno == 1):
+                continue
+            if tsv:
+                parts = line.split("\t")
+                if len(parts) != 3:
+                    raise InputError(f"expected 3 tab-separated columns, found {len(parts)}", file=str(file), line=lineno)
+                ident, source, target = parts
+            else:
+                try:
+                    rec = json.loads(line)
+                    ident, source, target = rec["id"], rec["source"], rec["target"]
+                except (json.JSONDecodeError, KeyError, TypeError):
+                    raise InputError("not a JSON object with id, source and target", file=str(file), line=lineno) from None
+            try:
+                tasks = parse_seq2seq(target)
+            except ParseError as e:
+                raise InputError(f"target, character {e.position + 1}: {e.message}", file=str(file), line=lineno) from None
+            yield Pair(ident, source, tasks)
