@@ -17,8 +17,9 @@
 
 from __future__ import annotations
 
-import json
+import contextlib
 from collections.abc import Iterable, Iterator
+from functools import cache
 from datetime import datetime
 from pathlib import Path
 
@@ -32,6 +33,34 @@ FORMAT = "spacy"
 SUFFIX = ".spacy"
 DROPS = "nothing: every field of every instruction is kept (see docs/exports.md for where)"
 KEY = "tage"
+
+
+@contextlib.contextmanager
+def _entry_points_read_once():
+    """srsly looks up its msgpack encoder/decoder entry points on *every* pack and unpack call (a scan of
+    every installed distribution, about 1 ms each; a DocBin makes several calls per Doc). They cannot change
+    while we run, so read them once for the duration of an export or import."""
+    import srsly.msgpack as smp
+
+    registries = [r for r in (getattr(smp, "msgpack_encoders", None), getattr(smp, "msgpack_decoders", None))
+                  if r is not None and hasattr(r, "get_all")]
+    for r in registries:
+        snapshot = r.get_all()
+        r.get_all = lambda snapshot=snapshot: dict(snapshot)  # instance attribute shadows the method
+    try:
+        yield
+    finally:
+        for r in registries:
+            with contextlib.suppress(AttributeError):
+                del r.get_all
+
+
+@cache
+def english_vocab():
+    """One blank English vocabulary for all Docs (building spacy.blank("en") costs a tenth of a second)."""
+    import spacy
+
+    return spacy.blank("en").vocab
 
 
 def _layer_from_spans(n: int, spans) -> tuple[str, ...]:
@@ -136,9 +165,21 @@ def export_docbin(instructions: Iterable[Instruction], out: Path | str, *,
     import spacy
     from spacy.tokens import DocBin
 
-    vocab = spacy.blank("en").vocab
+    vocab = english_vocab()
     bins: dict[str, DocBin] = {}
     report = ExportReport()
+    with _entry_points_read_once():
+        _fill_bins(instructions, vocab, vocabulary, bins, report)
+        with export_folder(out, FORMAT) as tmp:
+            for key, db in bins.items():
+                db.to_disk(tmp / f"{key}{SUFFIX}")
+            write_info(tmp, FORMAT, report, DROPS, ents=vocabulary, spacy_version=spacy.__version__)
+    return report
+
+
+def _fill_bins(instructions, vocab, vocabulary, bins, report) -> None:
+    from spacy.tokens import DocBin
+
     for ins in instructions:
         try:
             doc = doc_of(ins, vocab, vocabulary)
@@ -148,26 +189,21 @@ def export_docbin(instructions: Iterable[Instruction], out: Path | str, *,
         key = split_key(ins.split)
         bins.setdefault(key, DocBin(store_user_data=True)).add(doc)
         report.written[key] += 1
-    with export_folder(out, FORMAT) as tmp:
-        for key, db in bins.items():
-            db.to_disk(tmp / f"{key}{SUFFIX}")
-        write_info(tmp, FORMAT, report, DROPS, ents=vocabulary, spacy_version=spacy.__version__)
-    return report
 
 
 def read_docbin(path: Path | str) -> Iterator[Instruction]:
     """The instructions of an export folder (or one ``.spacy`` file)."""
-    import spacy
     from spacy.tokens import DocBin
 
-    vocab = spacy.blank("en").vocab
-    for file in split_files(Path(path), SUFFIX, FORMAT):
-        try:
-            db = DocBin().from_disk(file)
-        except (OSError, ValueError) as e:
-            raise InputError(f"not a spaCy DocBin file: {e}", file=str(file)) from None
-        for i, doc in enumerate(db.get_docs(vocab), 1):
+    vocab = english_vocab()
+    with _entry_points_read_once():
+        for file in split_files(Path(path), SUFFIX, FORMAT):
             try:
-                yield instruction_of(doc)
-            except (KeyError, ValueError, TypeError) as e:
-                raise InputError(f"Doc {i} cannot be read back: {e}", file=str(file)) from None
+                db = DocBin().from_disk(file)
+            except (OSError, ValueError) as e:
+                raise InputError(f"not a spaCy DocBin file: {e}", file=str(file)) from None
+            for i, doc in enumerate(db.get_docs(vocab), 1):
+                try:
+                    yield instruction_of(doc)
+                except (KeyError, ValueError, TypeError) as e:
+                    raise InputError(f"Doc {i} cannot be read back: {e}", file=str(file)) from None

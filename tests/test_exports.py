@@ -1,0 +1,273 @@
+"""Exports: the lossless ones round-trip exactly (import(export(x)) == x); the lossy ones round-trip what
+they keep and list what they drop."""
+
+import json
+import sys
+from datetime import datetime, timedelta, timezone
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from strategies import VOCAB, instructions
+from tage_data.corpus import read_instructions, write_corpus
+from tage_data.errors import InputError, TageError
+from tage_data.exports.conll import export_conll, read_conll
+from tage_data.exports.docbin import export_docbin, read_docbin
+from tage_data.exports.seq2seq import export_seq2seq, read_seq2seq_export
+from tage_data.model import GroundingLayer, Instruction, Provenance, Span, Status, Task, Argument
+from tage_data.release import instruction_to_seq2seq
+
+SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                                                             HealthCheck.too_slow])
+
+# --- instructions with every field filled in some way ------------------------------------------------------
+
+JSON_SCALAR = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.text(max_size=8),
+                        st.floats(allow_nan=False, allow_infinity=False))
+JSON = st.recursive(JSON_SCALAR, lambda inner: st.one_of(st.lists(inner, max_size=3),
+                                                         st.dictionaries(st.text(max_size=5), inner, max_size=3)),
+                    max_leaves=8)
+ODD_WORDS = st.text(st.characters(blacklist_categories=("Cs", "Zs", "Zl", "Zp", "Cc")), min_size=1, max_size=6)
+
+
+@st.composite
+def layers(draw, n: int):
+    """Grounding layers in other vocabularies too, and now and then one that is not well-formed BIO."""
+    out = []
+    for name in draw(st.lists(st.sampled_from(["coco@1", "alfred-objects@2", "tage-release@1"]), max_size=2)):
+        tag = st.one_of(st.just("O"), st.sampled_from(["B-", "I-"]).flatmap(
+            lambda h: st.sampled_from(["cup", "table", "sink"]).map(lambda c: h + c)))
+        out.append(GroundingLayer(vocabulary=name, tags=tuple(draw(st.lists(tag, min_size=n, max_size=n)))))
+    return out
+
+
+@st.composite
+def full_instructions(draw):
+    base = draw(instructions(with_grounding=draw(st.booleans())))
+    tokens = base.tokens
+    if draw(st.booleans()):
+        tokens = tuple(draw(st.lists(ODD_WORDS, min_size=len(tokens), max_size=len(tokens))))
+    n = len(tokens)
+    text = " ".join(tokens) if draw(st.booleans()) else draw(st.text(max_size=20))
+    provenance = draw(st.one_of(st.none(), st.builds(
+        Provenance, corpus=st.text(min_size=1, max_size=6), original_id=st.one_of(st.none(), st.text(max_size=6)),
+        file=st.one_of(st.none(), st.text(max_size=6)), row=st.one_of(st.none(), st.integers(0, 10**6)),
+        extra=st.dictionaries(st.text(max_size=6), JSON, max_size=4))))
+    updated = draw(st.one_of(st.none(), st.datetimes(min_value=datetime(2000, 1, 1), max_value=datetime(2100, 1, 1),
+                                                     timezones=st.sampled_from([None, timezone.utc,
+                                                                                timezone(timedelta(hours=5, minutes=30))]))))
+    return base.model_copy(update={
+        "tokens": tokens, "text": text, "grounding": (*base.grounding, *draw(layers(n))),
+        "split": draw(st.sampled_from([None, "train", "valid_seen", "test"])), "provenance": provenance,
+        "annotator": draw(st.one_of(st.none(), st.text(max_size=6))), "updated_at": updated,
+        "tasks": base.tasks if draw(st.integers(0, 4)) else (),
+    })
+
+
+CORPORA = st.lists(full_instructions(), max_size=6).map(
+    lambda xs: [x.model_copy(update={"id": f"{x.id}-{i}"}) for i, x in enumerate(xs)])  # unique ids
+
+
+def by_split(xs):
+    """Exports write one file per split, so order is kept within a split only."""
+    out = {}
+    for x in xs:
+        out.setdefault(x.split, []).append(x)
+    return out
+
+
+# --- spaCy DocBin: lossless -------------------------------------------------------------------------------
+
+@SETTINGS
+@given(CORPORA)
+def test_docbin_round_trips_everything(tmp_path_factory, corpus):
+    out = tmp_path_factory.mktemp("docbin") / "out"
+    report = export_docbin(corpus, out)
+    assert report.total == len(corpus) and not report.skipped
+    back = list(read_docbin(out)) if corpus else []
+    assert by_split(back) == by_split(corpus)
+
+
+def test_docbin_layout_is_what_spacy_users_expect(tmp_path):
+    import spacy
+    from spacy.tokens import DocBin
+
+    ins = Instruction(
+        id="t/1", text="put the red cup on the table", tokens=tuple("put the red cup on the table".split()),
+        tasks=(Task(span=Span(start=0, end=0), type="Placing", arguments=(
+            Argument(span=Span(start=2, end=3), type="Theme"), Argument(span=Span(start=6, end=6), type="Goal"))),),
+        grounding=(GroundingLayer(vocabulary="tage-release@1", tags=("O", "O", "B-cup", "I-cup", "O", "O", "B-table")),
+                   GroundingLayer(vocabulary="coco@1", tags=("O", "O", "O", "B-cup", "O", "O", "B-dining_table"))),
+        split="train", status=Status.done)
+    export_docbin([ins], tmp_path / "out")
+    doc = next(DocBin().from_disk(tmp_path / "out" / "train.spacy").get_docs(spacy.blank("en").vocab))
+    assert [(e.text, e.label_) for e in doc.ents] == [("red cup", "cup"), ("table", "table")]
+    assert [(s.text, s.label_) for s in doc.spans["tasks"]] == [("put", "Placing")]
+    assert [(s.text, s.label_) for s in doc.spans["arguments"]] == [("red cup", "Theme"), ("table", "Goal")]
+    assert doc.spans["arguments"].attrs["task"] == [0, 0]
+    assert [(s.text, s.label_) for s in doc.spans["grounding:coco@1"]] == [("cup", "cup"), ("table", "dining_table")]
+    assert list(read_docbin(tmp_path / "out")) == [ins]
+
+
+# --- Hugging Face datasets: lossless, optional ------------------------------------------------------------
+
+@SETTINGS
+@given(CORPORA.filter(bool))
+def test_hf_datasets_round_trips_everything(tmp_path_factory, corpus):
+    pytest.importorskip("datasets")
+    from tage_data.exports.hf_datasets import export_hf_datasets, load_hf_datasets
+
+    out = tmp_path_factory.mktemp("hf") / "out"
+    export_hf_datasets(corpus, out)
+    assert by_split(list(load_hf_datasets(out))) == by_split(corpus)
+
+
+def test_hf_datasets_columns(tmp_path):
+    datasets = pytest.importorskip("datasets")
+    from tage_data.exports.hf_datasets import export_hf_datasets
+
+    ins = Instruction(id="a", text="go", tokens=("go",), tasks=(Task(span=Span(start=0, end=0), type="Motion"),),
+                      split="dev")
+    export_hf_datasets([ins], tmp_path / "out")
+    dd = datasets.load_from_disk(str(tmp_path / "out" / "dataset"))
+    row = dd["dev"][0]
+    assert row["tokens"] == ["go"] and row["tasks"] == [{"start": 0, "end": 0, "type": "Motion", "arguments": []}]
+
+
+def test_hf_datasets_without_the_package_says_how_to_install(tage, tmp_path, monkeypatch):
+    corpus = tmp_path / "c"
+    write_corpus(corpus, [Instruction(id="a", text="go", tokens=("go",))], name="c")
+    monkeypatch.setitem(sys.modules, "datasets", None)  # what an absent package looks like to import
+    from tage_data.exports.hf_datasets import require_datasets
+
+    with pytest.raises(TageError, match="not installed"):
+        require_datasets()
+    r = tage("export", "hf-datasets", corpus, "-o", tmp_path / "out")
+    assert r.code == 2 and "pip install datasets" in r.err
+    assert not (tmp_path / "out").exists()
+
+
+# --- seq2seq: lossy, round-trips its own view ---------------------------------------------------------------
+
+@SETTINGS
+@given(st.lists(instructions(), max_size=6), st.sampled_from(["jsonl", "tsv"]))
+def test_seq2seq_round_trips_what_it_keeps(tmp_path_factory, corpus, fmt):
+    corpus = [x.model_copy(update={"id": f"{x.id}-{i}"}) for i, x in enumerate(corpus)]
+    out = tmp_path_factory.mktemp("s2s") / "out"
+    report = export_seq2seq(corpus, out, fmt=fmt)
+    assert report.total == len(corpus)
+    back = list(read_seq2seq_export(out)) if corpus else []
+    want = by_split(corpus)
+    got = {}
+    for p in back:
+        got.setdefault(next(x.split for x in corpus if x.id == p.id), []).append(p)
+    assert {s: [(p.id, p.source, p.target) for p in ps] for s, ps in got.items()} == {
+        s: [(x.id, " ".join(x.tokens), instruction_to_seq2seq(x)) for x in xs] for s, xs in want.items()}
+
+
+def test_seq2seq_skips_and_names_what_it_cannot_write(tmp_path):
+    good = Instruction(id="g", text="Put the cup", tokens=("Put", "the", "cup"), tasks=(
+        Task(span=Span(start=0, end=0), type="Placing", arguments=(Argument(span=Span(start=2, end=2), type="Theme"),)),))
+    comma = good.model_copy(update={"id": "c", "text": "Put the ,", "tokens": ("Put", "the", ",")})
+    todo = Instruction(id="t", text="walk", tokens=("walk",))
+    report = export_seq2seq([good, comma, todo], tmp_path / "out")
+    assert report.total == 1
+    assert [i for i, _ in report.skipped] == ["c", "t"]
+    rows = [json.loads(l) for l in (tmp_path / "out" / "instructions.jsonl").read_text().splitlines()]
+    assert rows == [{"id": "g", "source": "Put the cup", "target": "placing : put , theme : cup :unk"}]
+    info = json.loads((tmp_path / "out" / "export.json").read_text())
+    assert "modifiers" in info["drops"] and info["skipped"] == 2
+
+
+def test_seq2seq_reader_names_a_bad_line(tmp_path):
+    export_seq2seq([], tmp_path / "out")
+    f = tmp_path / "x.jsonl"
+    f.write_text('{"id": "a", "source": "go", "target": "motion : go"}\n{"id": "b", "source": "go", "target": "motion go"}\n')
+    with pytest.raises(InputError) as e:
+        list(read_seq2seq_export(f))
+    assert e.value.line == 2 and "target" in e.value.message
+
+
+# --- CoNLL: lossy, round-trips one layer -----------------------------------------------------------------
+
+@SETTINGS
+@given(CORPORA)
+def test_conll_round_trips_tokens_and_the_chosen_layer(tmp_path_factory, corpus):
+    out = tmp_path_factory.mktemp("conll") / "out"
+    report = export_conll(corpus, out, vocabulary="coco@1")
+    kept = [x for x in corpus if x.layer("coco@1") is not None]
+    assert report.total == len(kept) and len(report.skipped) == len(corpus) - len(kept)
+    back = list(read_conll(out)) if kept else []
+    assert sorted((s.id, s.tokens, s.tags) for s in back) == sorted(
+        (x.id, x.tokens, x.layer("coco@1").tags) for x in kept)
+
+
+def test_conll_file_shape_and_bad_input(tmp_path):
+    ins = Instruction(id="a", text="# cup", tokens=("#", "cup"),
+                      grounding=(GroundingLayer(vocabulary="tage-release@1", tags=("O", "B-cup")),), split="train")
+    export_conll([ins], tmp_path / "out")
+    text = (tmp_path / "out" / "train.conll").read_text()
+    assert text == "# vocabulary = tage-release@1\n\n# id = a\n# text = # cup\n#\tO\ncup\tB-cup\n\n"
+    assert [(s.id, s.tokens, s.tags) for s in read_conll(tmp_path / "out")] == [("a", ("#", "cup"), ("O", "B-cup"))]
+    bad = tmp_path / "bad.conll"
+    bad.write_text("# id = a\ncup B-cup\n")
+    with pytest.raises(InputError) as e:
+        list(read_conll(bad))
+    assert e.value.line == 2
+
+
+# --- shared behaviour --------------------------------------------------------------------------------------
+
+def test_exports_never_replace_a_folder_they_did_not_write(tmp_path):
+    keep = tmp_path / "mine"
+    keep.mkdir()
+    (keep / "notes.txt").write_text("precious")
+    with pytest.raises(InputError, match="refusing"):
+        export_conll([], keep)
+    assert (keep / "notes.txt").read_text() == "precious"
+    export_conll([], tmp_path / "again")
+    export_conll([], tmp_path / "again")  # an earlier export is replaced
+
+
+def test_unsafe_split_names_are_refused(tmp_path):
+    ins = Instruction(id="a", text="go", tokens=("go",), split="../evil")
+    with pytest.raises(InputError, match="cannot be a file name"):
+        export_docbin([ins], tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_exports_and_spacy_import_round_trip(tage, tmp_path):
+    ins = [Instruction(id=f"x/{i}", text="pick up the cup", tokens=("pick", "up", "the", "cup"), split=s,
+                       tasks=(Task(span=Span(start=0, end=1), type="Picking",
+                                   arguments=(Argument(span=Span(start=3, end=3), type="Theme"),)),),
+                       grounding=(GroundingLayer(vocabulary="tage-release@1", tags=("O", "O", "O", "B-cup")),),
+                       status=Status.done) for i, s in enumerate(["train", "dev"])]
+    corpus = tmp_path / "c"
+    write_corpus(corpus, ins, name="c")
+    for fmt in ("seq2seq", "conll", "spacy"):
+        r = tage("export", fmt, corpus, "-o", tmp_path / fmt)
+        assert r.code == 0, r.err
+        assert "wrote 2 instructions" in r.err
+    assert tage("export", "seq2seq", corpus, "-o", tmp_path / "tsv", "--format", "tsv").code == 0
+    assert (tmp_path / "tsv" / "train.tsv").read_text().splitlines()[1] == \
+        "x/0\tpick up the cup\tpicking : pick up , theme : cup :cup"
+    r = tage("import", "spacy", tmp_path / "spacy", "-o", tmp_path / "back")
+    assert r.code == 0, r.err
+    assert read_instructions(tmp_path / "back") == ins
+    r = tage("export", "seq2seq", corpus, "-o", tmp_path / "x", "--format", "csv")
+    assert r.code == 2 and "unknown seq2seq file format" in r.err
+
+
+def test_help_says_what_each_lossy_export_drops(tage):
+    for fmt, words in (("seq2seq", "modifiers"), ("conll", "task layer")):
+        r = tage("export", fmt, "--help")
+        assert "DROPS" in r.out and words in r.out.replace("\n", " ")
+
+
+@pytest.mark.shared
+def test_release_round_trips_through_docbin(imported_release, tmp_path):
+    corpus = read_instructions(imported_release)
+    export_docbin(corpus, tmp_path / "out")
+    assert list(read_docbin(tmp_path / "out")) == corpus
