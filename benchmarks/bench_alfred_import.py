@@ -19,9 +19,8 @@ SOURCE = REPO / ".." / "shared" / "corpora" / "alfred" / "annotations.jsonl"
 CHILD = r"""
 import json, resource, sys, time
 from pathlib import Path
-import spacy
-from tage_data.converters.alfred import import_alfred, Selection
-from tage_data.corpus import write_corpus
+import spacy  # noqa: F401  (counted in the imports' footprint)
+from tage_data.converters.alfred import import_alfred
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 src, out = Path(sys.argv[1]), Path(sys.argv[2])
 t = time.perf_counter()

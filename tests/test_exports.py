@@ -4,13 +4,12 @@ they keep and list what they drop."""
 import json
 import sys
 from datetime import datetime, timedelta, timezone
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from strategies import VOCAB, instructions
+from strategies import instructions
 from tage_data.corpus import read_instructions, write_corpus
 from tage_data.errors import InputError, TageError
 from tage_data.exports.conll import export_conll, read_conll

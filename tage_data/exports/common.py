@@ -43,12 +43,17 @@ class ExportReport:
 def export_folder(out: Path | str, fmt: str) -> Iterator[Path]:
     """A temp folder that replaces ``out`` only when the block succeeds. ``out`` may be missing, empty, or
     an earlier export (it holds ``export.json``); anything else is refused rather than overwritten."""
+    check_replaceable(out, fmt)
+    with atomic_directory(out) as tmp:
+        yield tmp
+
+
+def check_replaceable(out: Path | str, fmt: str) -> None:
+    """Refuse an output that exists and is not an earlier export (before any work is done)."""
     out = Path(out)
     if out.exists() and (out.is_file() or (any(out.iterdir()) and not (out / INFO).exists())):
         raise InputError(f"refusing to replace something that is not a tage {fmt} export", file=str(out),
                          fix="choose a new output folder, or remove it first")
-    with atomic_directory(out) as tmp:
-        yield tmp
 
 
 def write_info(folder: Path, fmt: str, report: ExportReport, drops: str, **extra) -> None:

@@ -27,7 +27,7 @@ from ..errors import InputError
 from ..grounding import chunks
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
-from .common import ExportReport, export_folder, split_files, split_key, write_info
+from .common import ExportReport, check_replaceable, export_folder, split_files, split_key, write_info
 
 FORMAT = "spacy"
 SUFFIX = ".spacy"
@@ -165,6 +165,7 @@ def export_docbin(instructions: Iterable[Instruction], out: Path | str, *,
     import spacy
     from spacy.tokens import DocBin
 
+    check_replaceable(out, FORMAT)
     vocab = english_vocab()
     bins: dict[str, DocBin] = {}
     report = ExportReport()

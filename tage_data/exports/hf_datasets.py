@@ -11,7 +11,6 @@ The ``datasets`` package is optional and imported only here, when used.
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Iterable, Iterator
 from datetime import datetime
@@ -20,7 +19,7 @@ from typing import Any
 
 from ..errors import InputError, TageError
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
-from .common import ExportReport, export_folder, split_key, write_info
+from .common import ExportReport, check_replaceable, export_folder, split_key, write_info
 
 FORMAT = "hf-datasets"
 DROPS = "nothing: every field of every instruction is kept"
@@ -101,6 +100,7 @@ def dataset_split_name(split: str | None) -> str:
 def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str) -> ExportReport:
     """Save a DatasetDict at ``out``. Rows of a split are held in memory until it is built."""
     datasets = require_datasets()
+    check_replaceable(out, FORMAT)
     rows: dict[str, list[dict]] = {}
     for ins in instructions:
         rows.setdefault(dataset_split_name(ins.split), []).append(row_of(ins))

@@ -17,7 +17,7 @@ from ..errors import InputError, ParseError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
 from ..release import instruction_to_seq2seq
-from .common import ExportReport, export_folder, split_files, split_key, write_info
+from .common import ExportReport, export_folder, read_info, split_files, split_key, write_info
 
 FORMAT = "seq2seq"
 FORMATS = ("jsonl", "tsv")
@@ -87,8 +87,6 @@ def read_seq2seq_export(path: Path | str) -> Iterator[Pair]:
     """The pairs of an export folder (or one of its files), targets parsed back into tasks."""
     path = Path(path)
     if path.is_dir():
-        from .common import read_info
-
         files = split_files(path, f".{read_info(path, FORMAT).get('file_format', 'jsonl')}", FORMAT)
     else:
         files = [path]
