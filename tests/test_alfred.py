@@ -6,10 +6,10 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tage_data.converters.alfred import (Selection, balanced_quotas, import_alfred, iter_alfred, iter_trials,
+from tage_data.converters.alfred import (ImportReport, Selection, balanced_quotas, import_alfred, iter_alfred, iter_trials,
                                          normalise)
 from tage_data.corpus import read_instructions, read_manifest
 from tage_data.errors import InputError
@@ -342,3 +342,31 @@ def test_chunk_cache_matches_whole_sentence_tokenization(spacy_tokenizer, texts)
     assert cached.by_chunk
     assert cached.tokenize_many(texts) == [tokens_of(spacy_tokenizer(t)) for t in texts]
     assert cached.tokenize_many(texts) == [tokens_of(spacy_tokenizer(t)) for t in texts]  # from the cache
+
+
+# --- any crowd text makes valid instructions ------------------------------------------------------------------
+
+CROWD = st.text(st.characters(blacklist_categories=("Cs",)), max_size=40) | st.lists(
+    st.sampled_from(["Walk", "to", "the", "sink.", "  ", "\t", "\u00a0", "\u2028", "!", "...", "Pick", "up", "mug,"]),
+    max_size=8).map("".join)
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.lists(st.tuples(CROWD, st.lists(CROWD, max_size=4)), min_size=1, max_size=3), min_size=1, max_size=4),
+       st.sampled_from(["none", "space", "punct"]), st.booleans())
+def test_any_crowd_text_gives_valid_instructions(tmp_path_factory, trials, mode, fold):
+    f = tmp_path_factory.mktemp("crowd") / "annotations.jsonl"
+    with open(f, "w", encoding="utf-8") as out:
+        for i, anns in enumerate(trials):
+            out.write(json.dumps({"split": "train", "trial": f"trial_{i}", "task_type": f"type{i % 2}",
+                                  "anns": [{"task_desc": d, "high_descs": h} for d, h in anns]}) + "\n")
+    report_ = ImportReport()
+    try:
+        queue = list(iter_alfred(f, mode=mode, fold=fold, report=report_))
+    except InputError as e:
+        assert "no sentence matches" in e.message  # every sentence was empty
+        return
+    assert all(i.tokens and tuple(i.text.split()) == i.tokens for i in queue)
+    assert len({i.id for i in queue}) == len(queue)
+    assert sum(i.provenance.extra["count"] for i in queue) == report_.sentences - report_.empty
+    assert [f for f in validate_paths([_written(queue, tmp_path_factory.mktemp("v"))]) if f.severity == "error"] == []
