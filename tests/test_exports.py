@@ -58,6 +58,7 @@ def full_instructions(draw):
                                                      timezones=st.sampled_from([None, timezone.utc,
                                                                                 timezone(timedelta(hours=5, minutes=30))]))))
     return base.model_copy(update={
+        "id": draw(st.one_of(st.just(base.id), st.text(min_size=1, max_size=8))),
         "tokens": tokens, "text": text, "grounding": (*base.grounding, *draw(layers(n))),
         "split": draw(st.sampled_from([None, "train", "valid_seen", "test"])), "provenance": provenance,
         "annotator": draw(st.one_of(st.none(), st.text(max_size=6))), "updated_at": updated,
@@ -196,7 +197,8 @@ def test_seq2seq_reader_names_a_bad_line(tmp_path):
 def test_conll_round_trips_tokens_and_the_chosen_layer(tmp_path_factory, corpus):
     out = tmp_path_factory.mktemp("conll") / "out"
     report = export_conll(corpus, out, vocabulary="coco@1")
-    kept = [x for x in corpus if x.layer("coco@1") is not None]
+    kept = [x for x in corpus if x.layer("coco@1") is not None
+            and x.id == x.id.strip() and not any(c in x.id for c in "\t\r\n")]
     assert report.total == len(kept) and len(report.skipped) == len(corpus) - len(kept)
     back = list(read_conll(out)) if kept else []
     assert sorted((s.id, s.tokens, s.tags) for s in back) == sorted(

@@ -41,8 +41,8 @@ def export_conll(instructions: Iterable[Instruction], out: Path | str, *,
                 if layer is None:
                     report.skipped.append((ins.id, f"no {vocabulary} grounding layer"))
                     continue
-                if any(c in ins.id for c in "\r\n") or ins.id != ins.id.strip():
-                    report.skipped.append((ins.id, "id holds a newline or surrounding spaces"))
+                if any(c in ins.id for c in "\t\r\n") or ins.id != ins.id.strip():
+                    report.skipped.append((ins.id, "id holds a tab, a newline or surrounding spaces"))
                     continue
                 if len(layer.tags) != len(ins.tokens) or any(not t or t != t.strip() or "\t" in t for t in layer.tags):
                     report.skipped.append((ins.id, "the layer does not have one plain tag per token"))
