@@ -1,6 +1,6 @@
 """Time and peak memory of `tage import alfred` on ALFRED's annotations.jsonl (../shared/corpora/alfred).
 
-Each run is a fresh process importing 1/4, 1/2 and all of the trials, so the peak RSS figures show how
+Wall time depends on what else the machine runs; CPU time (user + system) much less. Each run is a fresh process importing 1/4, 1/2 and all of the trials, so the peak RSS figures show how
 memory grows with the input (flat apart from one 16-byte digest and count per distinct sentence), against
 the footprint of the imports alone. Run:  PYTHONPATH=$PWD python benchmarks/bench_alfred_import.py
 """
@@ -23,11 +23,14 @@ import spacy  # noqa: F401  (counted in the imports' footprint)
 from tage_data.converters.alfred import import_alfred
 base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 src, out = Path(sys.argv[1]), Path(sys.argv[2])
+u0 = resource.getrusage(resource.RUSAGE_SELF)
 t = time.perf_counter()
 r = import_alfred(src, out)
 dt = time.perf_counter() - t
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-print(json.dumps({"seconds": dt, "peak_mib": peak / 1024, "imports_mib": base / 1024, "trials": r.trials,
+u1 = resource.getrusage(resource.RUSAGE_SELF)
+peak = u1.ru_maxrss
+cpu = (u1.ru_utime + u1.ru_stime) - (u0.ru_utime + u0.ru_stime)
+print(json.dumps({"seconds": dt, "cpu": cpu, "peak_mib": peak / 1024, "imports_mib": base / 1024, "trials": r.trials,
                   "sentences": r.sentences, "written": r.written}))
 """
 
@@ -46,13 +49,14 @@ def main() -> None:
         return
     lines = SOURCE.read_text(encoding="utf-8").splitlines(keepends=True)
     print(f"tage import alfred on {SOURCE.resolve()} ({len(lines)} trials)")
-    print(f"{'trials':>7} {'sentences':>10} {'written':>8} {'seconds':>8} {'peak RSS MiB':>13} {'imports MiB':>12}")
+    print(f"{'trials':>7} {'sentences':>10} {'written':>8} {'wall s':>7} {'CPU s':>6} {'peak RSS MiB':>13} "
+          f"{'imports MiB':>12}")
     with tempfile.TemporaryDirectory() as tmp:
         for frac in (4, 2, 1):
             part = Path(tmp) / f"part{frac}.jsonl"
             part.write_text("".join(lines[: len(lines) // frac]), encoding="utf-8")
             r = run(part, Path(tmp) / f"out{frac}")
-            print(f"{r['trials']:>7} {r['sentences']:>10} {r['written']:>8} {r['seconds']:>8.1f} "
+            print(f"{r['trials']:>7} {r['sentences']:>10} {r['written']:>8} {r['seconds']:>7.1f} {r['cpu']:>6.1f} "
                   f"{r['peak_mib']:>13.0f} {r['imports_mib']:>12.0f}")
     check_chunk_cache(lines)
 

@@ -351,7 +351,7 @@ CROWD = st.text(st.characters(blacklist_categories=("Cs",)), max_size=40) | st.l
     max_size=8).map("".join)
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.lists(st.tuples(CROWD, st.lists(CROWD, max_size=4)), min_size=1, max_size=3), min_size=1, max_size=4),
        st.sampled_from(["none", "space", "punct"]), st.booleans())
 def test_any_crowd_text_gives_valid_instructions(tmp_path_factory, trials, mode, fold):

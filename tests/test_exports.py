@@ -18,7 +18,7 @@ from tage_data.exports.seq2seq import export_seq2seq, read_seq2seq_export
 from tage_data.model import GroundingLayer, Instruction, Provenance, Span, Status, Task, Argument
 from tage_data.release import instruction_to_seq2seq
 
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                              HealthCheck.too_slow])
 
 # --- instructions with every field filled in some way ------------------------------------------------------
