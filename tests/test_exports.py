@@ -232,6 +232,19 @@ def test_exports_never_replace_a_folder_they_did_not_write(tmp_path):
     export_conll([], tmp_path / "again")  # an earlier export is replaced
 
 
+def test_spans_outside_the_tokens_are_skipped_not_truncated(tmp_path):
+    ok = Instruction(id="ok", text="pick up the cup", tokens=("pick", "up", "the", "cup"), tasks=(
+        Task(span=Span(start=0, end=1), type="Picking", arguments=(Argument(span=Span(start=3, end=3), type="Theme"),)),))
+    bad = ok.model_copy(update={"id": "bad", "tasks": (
+        Task(span=Span(start=0, end=1), type="Picking", arguments=(Argument(span=Span(start=3, end=6), type="Theme"),)),)})
+    short = ok.model_copy(update={"id": "short", "grounding": (GroundingLayer(vocabulary="coco@1", tags=("O",)),)})
+    for export in (export_seq2seq, export_docbin):
+        report = export([ok, bad, short] if export is export_docbin else [ok, bad], tmp_path / export.__name__)
+        assert report.total == 1
+        assert [i for i, _ in report.skipped] == (["bad", "short"] if export is export_docbin else ["bad"])
+        assert "outside" in report.skipped[0][1]
+
+
 def test_unsafe_split_names_are_refused(tmp_path):
     ins = Instruction(id="a", text="go", tokens=("go",), split="../evil")
     with pytest.raises(InputError, match="cannot be a file name"):

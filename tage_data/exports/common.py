@@ -20,6 +20,16 @@ UNSPLIT = "instructions"  # the file stem of instructions without a split, as in
 _SAFE_STEM = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
+def span_outside(ins) -> str | None:
+    """Why an instruction's spans cannot be exported (a span past its last token), or None."""
+    n = len(ins.tokens)
+    for t in ins.tasks:
+        for x in (t, *t.arguments, *(m for a in t.arguments for m in a.modifiers)):
+            if x.span.end >= n:
+                return f"span {x.span} ({x.type}) is outside the {n} tokens (tage validate reports it as TG112)"
+    return None
+
+
 def split_key(split: str | None) -> str:
     """The file stem for a split; a split name that is not a plain file name is refused."""
     key = split or UNSPLIT

@@ -27,11 +27,12 @@ from ..errors import InputError
 from ..grounding import chunks
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
-from .common import ExportReport, check_replaceable, export_folder, split_files, split_key, write_info
+from .common import ExportReport, check_replaceable, export_folder, span_outside, split_files, split_key, write_info
 
 FORMAT = "spacy"
 SUFFIX = ".spacy"
-DROPS = "nothing: every field of every instruction is kept (see docs/exports.md for where)"
+DROPS = ("nothing: every field of every instruction is kept (see docs/exports.md for where). Skipped: "
+         "instructions with a span past their last token or a grounding layer of the wrong length.")
 KEY = "tage"
 
 
@@ -82,6 +83,8 @@ def doc_of(ins: Instruction, vocab, ents_vocabulary: str = DEFAULT_VOCABULARY):
     from spacy.tokens import Span as SpacySpan
 
     n = len(ins.tokens)
+    if (why := span_outside(ins)) is not None:
+        raise ValueError(why)
     doc = Doc(vocab, words=list(ins.tokens), spaces=[True] * (n - 1) + [False] if n else [])
     meta = {"id": ins.id, "split": ins.split, "status": ins.status.value, "annotator": ins.annotator,
             "updated_at": ins.updated_at.isoformat() if ins.updated_at else None, "notes": list(ins.notes),

@@ -17,14 +17,15 @@ from ..errors import InputError, ParseError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
 from ..release import instruction_to_seq2seq
-from .common import ExportReport, export_folder, read_info, split_files, split_key, write_info
+from .common import ExportReport, export_folder, read_info, span_outside, split_files, split_key, write_info
 
 FORMAT = "seq2seq"
 FORMATS = ("jsonl", "tsv")
 DROPS = ("modifiers; token positions (a phrase is written, not its span); letter case in the target; "
          "grounding layers other than the chosen one, and the extent of its chunks (one label per argument, "
          "'unk' where none); status, provenance, annotator, timestamps and notes. Instructions without tasks "
-         "are skipped, and so are those whose phrases hold ',', ';' or ':' (the notation cannot write them).")
+         "are skipped, and so are those with a span outside their tokens and those whose phrases hold ',', ';' "
+         "or ':' (the notation cannot write them).")
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,9 @@ def export_seq2seq(instructions: Iterable[Instruction], out: Path | str, *, voca
             for ins in instructions:
                 if not ins.tasks:
                     report.skipped.append((ins.id, "no tasks (unannotated)"))
+                    continue
+                if (why := span_outside(ins)) is not None:
+                    report.skipped.append((ins.id, why))
                     continue
                 if fmt == "tsv" and any(c in ins.id for c in "\t\r\n"):
                     report.skipped.append((ins.id, "id holds a tab or newline"))

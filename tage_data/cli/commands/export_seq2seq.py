@@ -21,7 +21,8 @@ def export_seq2seq(
 
     DROPS: modifiers; token positions (phrases only); case in the target; grounding layers other than
     --vocabulary and chunk extents (one label per argument, 'unk' where none); status, provenance, annotator,
-    timestamps, notes. Skips (and lists) instructions without tasks and those whose phrases hold ',', ';' or ':'.
+    timestamps, notes. Skips (and lists) instructions without tasks, with a span outside their tokens, or
+    whose phrases hold ',', ';' or ':'.
     """
     from ...corpus import iter_instructions
     from ...exports.seq2seq import export_seq2seq as run

@@ -18,7 +18,8 @@ def export_spacy(
     """spaCy DocBin files: the --vocabulary grounding layer as doc.ents; tasks, arguments and modifiers as
     span groups ("tasks", "arguments", "modifiers", linked by span-group attrs); other grounding layers as
     "grounding:<name@version>" span groups; everything else in doc.user_data["tage"]. Keeps everything:
-    `tage import spacy` reads it back to the same instructions."""
+    `tage import spacy` reads it back to the same instructions. Skips (and lists) instructions a Doc cannot
+    hold: a span past the last token, or a grounding layer of the wrong length."""
     from ...corpus import iter_instructions
     from ...exports.docbin import export_docbin
 
