@@ -275,9 +275,14 @@ def test_cli_exports_and_spacy_import_round_trip(tage, tmp_path):
 
 
 def test_help_says_what_each_lossy_export_drops(tage):
-    for fmt, words in (("seq2seq", "modifiers"), ("conll", "task layer")):
+    from tage_data.exports import conll, seq2seq
+
+    for fmt, module in (("seq2seq", seq2seq), ("conll", conll)):
         r = tage("export", fmt, "--help")
-        assert "DROPS" in r.out and words in r.out.replace("\n", " ")
+        flat = " ".join(r.out.split())
+        assert f"Drops: {module.DROPS}" in flat
+    for fmt in ("spacy", "hf-datasets"):
+        assert "Drops nothing" in " ".join(tage("export", fmt, "--help").out.split())
 
 
 @pytest.mark.shared

@@ -5,23 +5,22 @@ from typing import Annotated
 
 import typer
 
+from ...exports.conll import DROPS
 from ..app import export_app
 from ._export_report import report_export
 
 
-@export_app.command("conll")
+HELP = ("CoNLL-style BIO for one grounding layer: a 'token<TAB>tag' line per token, '# id = ' and '# text = ' "
+        "comments above each instruction, a blank line between instructions; one <split>.conll per split.")
+
+
+@export_app.command("conll", help=f"{HELP}\n\n[bold]Drops:[/] {DROPS}")
 def export_conll(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.conll files (replaced atomically).")],
     vocabulary: Annotated[str, typer.Option(help="The grounding layer to write (name@version or name).")] = "tage-release@1",
 ) -> None:
-    """CoNLL-style BIO: one 'token<TAB>tag' line per token of one grounding layer, '# id = ' and '# text = '
-    comments above each instruction, a blank line between instructions.
-
-    DROPS: the task layer (tasks, arguments, modifiers); every other grounding layer; the text where it
-    differs from the tokens; status, provenance, annotator, timestamps, notes. Skips (and lists) instructions
-    without the layer.
-    """
+    """Write CoNLL files; the help text is built from the library's DROPS so the two cannot disagree."""
     from ...corpus import iter_instructions
     from ...exports.conll import export_conll as run
 

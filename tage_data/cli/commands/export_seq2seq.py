@@ -5,25 +5,23 @@ from typing import Annotated
 
 import typer
 
+from ...exports.seq2seq import DROPS
 from ..app import export_app
 from ._export_report import report_export
 
 
-@export_app.command("seq2seq")
+HELP = ("Source/target pairs for BART/T5 fine-tuning: the tokens, and the tagE seq2seq string "
+        "(\"placing : put , theme : book :book ; ...\"), one <split>.jsonl or <split>.tsv per split.")
+
+
+@export_app.command("seq2seq", help=f"{HELP}\n\n[bold]Drops:[/] {DROPS}")
 def export_seq2seq(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.jsonl or <split>.tsv files (replaced atomically).")],
     vocabulary: Annotated[str, typer.Option(help="Grounding layer for the argument labels in the target.")] = "tage-release@1",
     format: Annotated[str, typer.Option("--format", "-f", help="jsonl ({id, source, target} per line) or tsv.")] = "jsonl",
 ) -> None:
-    """Source/target pairs for BART/T5 fine-tuning: the tokens, and the tagE seq2seq string
-    ("placing : put , theme : book :book ; ...").
-
-    DROPS: modifiers; token positions (phrases only); case in the target; grounding layers other than
-    --vocabulary and chunk extents (one label per argument, 'unk' where none); status, provenance, annotator,
-    timestamps, notes. Skips (and lists) instructions without tasks, with a span outside their tokens, or
-    whose phrases hold ',', ';' or ':'.
-    """
+    """Write seq2seq pairs; the help text is built from the library's DROPS so the two cannot disagree."""
     from ...corpus import iter_instructions
     from ...exports.seq2seq import export_seq2seq as run
 

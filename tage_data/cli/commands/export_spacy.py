@@ -9,17 +9,21 @@ from ..app import export_app
 from ._export_report import report_export
 
 
-@export_app.command("spacy")
+HELP = ("spaCy DocBin files, one <split>.spacy per split: the --vocabulary grounding layer as doc.ents; tasks, "
+        "arguments and modifiers as span groups (\"tasks\", \"arguments\", \"modifiers\", linked by span-group "
+        "attrs); other grounding layers as \"grounding:<name@version>\" span groups; everything else in "
+        "doc.user_data[\"tage\"]. `tage import spacy` reads it back to the same instructions.\n\n"
+        "Drops nothing. Skips (and lists) instructions a Doc cannot hold: a span past the last token, or a "
+        "grounding layer of the wrong length.")
+
+
+@export_app.command("spacy", help=HELP)
 def export_spacy(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.spacy DocBin files (replaced atomically).")],
     vocabulary: Annotated[str, typer.Option(help="The grounding layer that becomes doc.ents.")] = "tage-release@1",
 ) -> None:
-    """spaCy DocBin files: the --vocabulary grounding layer as doc.ents; tasks, arguments and modifiers as
-    span groups ("tasks", "arguments", "modifiers", linked by span-group attrs); other grounding layers as
-    "grounding:<name@version>" span groups; everything else in doc.user_data["tage"]. Keeps everything:
-    `tage import spacy` reads it back to the same instructions. Skips (and lists) instructions a Doc cannot
-    hold: a span past the last token, or a grounding layer of the wrong length."""
+    """Write DocBin files (see HELP)."""
     from ...corpus import iter_instructions
     from ...exports.docbin import export_docbin
 
