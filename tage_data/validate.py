@@ -19,7 +19,7 @@ from .corpus import MANIFEST, corpus_files, iter_lines, load_manifest_or_none, p
 from .errors import InputError
 from .findings import Finding
 from .inventory import Vocabulary, load_inventory, load_vocabulary
-from .model import Instruction
+from .model import Instruction, Status
 from .release import analyse_row
 
 _PUNCT = re.compile(r"[^\w\s]")
@@ -35,7 +35,7 @@ class ValidationOptions:
     unusual_arguments: bool = False  # TG205 warnings (opt-in: the paper's table is not exhaustive)
     select: frozenset[str] = frozenset()  # only these codes (prefixes allowed), if given
     ignore: frozenset[str] = frozenset()  # drop these codes (prefixes allowed)
-    test_splits: frozenset[str] = frozenset({"test"})
+    test_prefix: str = "test"  # splits whose names start with this are test splits (test, tests_seen, ...)
     cross_checks: bool = True  # TG801-TG804 need a small hash per instruction; off, memory is flat
     vocabularies: tuple[Path, ...] = ()  # vocabulary files outside schemas/vocabularies
 
@@ -67,20 +67,23 @@ class _CrossChecks:
     Only in-process hashes are kept (a few dozen bytes per instruction), so memory grows slowly.
     """
 
-    def __init__(self, test_splits: frozenset[str]):
+    def __init__(self, test_prefix: str):
         self.files: list[str] = []
         self.first: dict[int, tuple[int, int, str | None, int]] = {}  # text -> (file, line, split, annotation)
         self.splits: dict[int, frozenset] = {}  # only for texts seen in more than one split
         self.reported_leak: set[int] = set()
         self.ids: dict[int, tuple[int, int]] = {}
-        self.test_splits = test_splits
+        self.is_test = lambda s: s is not None and s.startswith(test_prefix)
 
     def _file(self, file: str) -> int:
         if not self.files or self.files[-1] != file:
             self.files.append(file)
         return len(self.files) - 1
 
-    def add(self, text: str, split: str | None, annotation: int, file: str, line: int, ident: str | None) -> list[Finding]:
+    def add(self, text: str, split: str | None, annotation: int, file: str, line: int, ident: str | None,
+            annotated: bool = True) -> list[Finding]:
+        """Unannotated instructions (status todo) take part in the id check only: a queue may hold the same
+        sentence in several splits, and leakage matters once it is annotated."""
         out: list[Finding] = []
         fi = self._file(file)
         if ident is not None:
@@ -91,6 +94,8 @@ class _CrossChecks:
                                    text=ident, fix="ids must be unique in a corpus"))
             else:
                 self.ids[h] = (fi, line)
+        if not annotated:
+            return out
         key = hash(normalise_text(text))
         seen = self.first.get(key)
         if seen is None:
@@ -107,7 +112,7 @@ class _CrossChecks:
         splits = self.splits.get(key, frozenset({s_split})) | {split}
         if len(splits) > 1:
             self.splits[key] = splits
-        if key not in self.reported_leak and splits & self.test_splits and splits - self.test_splits:
+        if key not in self.reported_leak and any(map(self.is_test, splits)) and not all(map(self.is_test, splits)):
             self.reported_leak.add(key)
             out.append(Finding(file, line, "TG803", f"input occurs in splits {sorted(map(str, splits))} (also {where})",
                                text=text[:60], fix="keep test inputs out of train and dev (tage split handles this)"))
@@ -166,7 +171,7 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
     summary = summary if summary is not None else ValidationSummary()
     inv = load_inventory()
     vocab = load_vocabulary("tage-release@1")
-    cross = _CrossChecks(options.test_splits)
+    cross = _CrossChecks(options.test_prefix)
 
     def emit(found: Iterable[Finding]) -> Iterator[Finding]:
         for f in found:
@@ -232,4 +237,5 @@ def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossCh
             _at(f, str(file), lineno, ins.id)
         yield from found
         if options.cross_checks:
-            yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id)
+            yield from cross.add(ins.text, ins.split, _annotation_key(ins), str(file), lineno, ins.id,
+                                 annotated=ins.status is not Status.todo)

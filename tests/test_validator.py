@@ -172,3 +172,11 @@ def test_vocabulary_given_as_a_file(tmp_path, tage):
     vocab.write_text(json.dumps({"name": "kitchen", "version": "2", "classes": [{"name": "mug", "lexicon": "cup"}]}))
     r = tage("validate", p, "--vocabulary", vocab)
     assert r.code == 2 and "list of strings" in r.err
+
+
+def test_leakage_counts_test_prefixed_splits_and_only_annotated_instructions(tmp_path):
+    a = ins(id="a", split="tests_seen", status="done")
+    b = ins(id="b", split="valid_seen", status="done")
+    assert "TG803" in codes_of(jsonl(tmp_path, [a, b]))
+    queue = [i.model_copy(update={"status": "todo"}) for i in (a, b)]
+    assert codes_of(jsonl(tmp_path, queue)) == set()
