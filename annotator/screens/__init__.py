@@ -1,0 +1,1 @@
+"""Screens of the annotator: the queue, the instruction view, pickers, confirmation and help."""

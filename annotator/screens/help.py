@@ -1,0 +1,53 @@
+"""Every key, from the same key map the screens use (so it stays true when keys are reconfigured), and the
+guidelines."""
+
+from __future__ import annotations
+
+from rich.markdown import Markdown
+from rich.table import Table
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import Static
+
+from .. import guidelines
+from ..keys import ACTIONS, display_key
+
+GROUPS = {"queue": "Queue (list of instructions)", "instruction": "Instruction view", "app": "Everywhere"}
+
+
+class HelpScreen(ModalScreen[None]):
+    BINDINGS = [Binding("escape,q,question_mark", "close", "close")]
+
+    def __init__(self, keys: dict[str, str]):
+        super().__init__()
+        self.keys = keys
+
+    def compose(self) -> ComposeResult:
+        table = Table(title="tage annotate: keys", expand=True, show_edge=False)
+        table.add_column("where", style="dim", no_wrap=True)
+        table.add_column("key", style="bold cyan", no_wrap=True)
+        table.add_column("does")
+        table.add_column("binding id", style="dim", no_wrap=True)
+        for a in ACTIONS:
+            table.add_row(GROUPS[a.id.split(".")[0]], display_key(self.keys.get(a.id, a.keys)), a.description, a.id)
+        table.add_row("pickers", "type / enter / escape", "filter / choose / cancel", "")
+        with VerticalScroll(id="help"):
+            yield Static(table)
+            yield Static(Markdown("Keys are configurable: see *docs/annotator.md* (`--keys FILE`)."))
+
+    def action_close(self) -> None:
+        self.dismiss(None)
+
+
+class GuidelinesScreen(ModalScreen[None]):
+    BINDINGS = [Binding("escape,q", "close", "close")]
+
+    def compose(self) -> ComposeResult:
+        text, _ = guidelines.load()
+        with VerticalScroll(id="help"):
+            yield Static(Markdown(text))
+
+    def action_close(self) -> None:
+        self.dismiss(None)

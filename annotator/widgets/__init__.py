@@ -1,0 +1,1 @@
+"""Widgets of the annotator; each observes :class:`annotator.state.AnnotatorState`."""

@@ -1,0 +1,42 @@
+"""The validation panel: every finding of the foundation's validator for the open instruction, live."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.widgets import Static
+
+from ..state import AnnotatorState
+
+
+class ProblemsPanel(Static):
+    def __init__(self, state: AnnotatorState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    def on_mount(self) -> None:
+        self.state.subscribe(self._changed)
+        self._changed("open")
+
+    def on_unmount(self) -> None:
+        self.state.unsubscribe(self._changed)
+
+    def _changed(self, what: str) -> None:
+        if what in ("open", "edit"):
+            self.update(self.render_problems())
+
+    def render_problems(self) -> Text:
+        st = self.state
+        if st.current is None:
+            return Text("")
+        findings = st.findings(st.current)
+        if not findings:
+            return Text("✔ no problems", "green")
+        out = Text()
+        for f in findings:
+            colour = "red" if f.severity == "error" else "yellow"
+            out.append(f"{'✘' if f.severity == 'error' else '⚠'} {f.code} ", colour)
+            out.append(f.message)
+            if f.fix:
+                out.append(f"  (fix: {f.fix})", "dim")
+            out.append("\n")
+        return out

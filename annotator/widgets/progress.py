@@ -1,0 +1,57 @@
+"""One line: done / total, the pace since the annotator opened, the filter, the last message."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.widgets import Static
+
+from ..state import AnnotatorState
+
+
+class ProgressLine(Static):
+    def __init__(self, state: AnnotatorState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    def on_mount(self) -> None:
+        self.state.subscribe(self._changed)
+        self.set_interval(30, self._tick)
+        self._tick()
+
+    def on_unmount(self) -> None:
+        self.state.unsubscribe(self._changed)
+
+    def _changed(self, what: str) -> None:
+        self._tick()
+
+    def _tick(self) -> None:
+        done, total, session, pace = self.state.progress()
+        pct = 100 * done / total if total else 0.0
+        t = Text()
+        t.append(f" done {done:,}/{total:,} ({pct:.1f}%)", "bold")
+        t.append(f" · {session} this session")
+        if pace:
+            t.append(f" · {pace:.0f}/h")
+        if not self.state.filter.empty:
+            t.append(f" · filter: {self.state.filter.describe()} ({len(self.state.view):,})", "cyan")
+        if self.state.store.dirty:
+            t.append(" · unsaved (journaled)", "yellow")
+        self.update(t)
+
+
+class MessageLine(Static):
+    """The last thing the annotator did or has to say."""
+
+    def __init__(self, state: AnnotatorState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    def on_mount(self) -> None:
+        self.state.subscribe(self._changed)
+        self._changed("message")
+
+    def on_unmount(self) -> None:
+        self.state.unsubscribe(self._changed)
+
+    def _changed(self, what: str) -> None:
+        self.update(Text(" " + self.state.message if self.state.message else ""))

@@ -1,0 +1,78 @@
+"""The queue: one line per instruction, drawn with Textual's line API so that only visible rows are
+rendered (and only visible instructions parsed), however long the queue."""
+
+from __future__ import annotations
+
+from rich.segment import Segment
+from rich.style import Style
+from textual.geometry import Region, Size
+from textual.scroll_view import ScrollView
+from textual.strip import Strip
+
+from tage_data.model import Status
+
+from ..state import AnnotatorState
+
+STATUS_MARK = {Status.todo: "·", Status.in_progress: "…", Status.done: "✔", Status.needs_review: "?"}
+STATUS_STYLE = {Status.todo: Style(dim=True), Status.in_progress: Style(color="yellow"),
+                Status.done: Style(color="green"), Status.needs_review: Style(color="magenta")}
+
+
+class QueueList(ScrollView, can_focus=True):
+    COMPONENT_CLASSES = {"queue-list--cursor"}
+
+    def __init__(self, state: AnnotatorState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    def on_mount(self) -> None:
+        self.state.subscribe(self._changed)
+        self._resize()
+
+    def on_unmount(self) -> None:
+        self.state.unsubscribe(self._changed)
+
+    def _resize(self) -> None:
+        self.virtual_size = Size(self.size.width, len(self.state.view))
+
+    def _changed(self, what: str) -> None:
+        if what in ("view", "edit", "open", "row"):
+            self._resize()
+            self.follow_cursor()
+            self.refresh()
+
+    def on_resize(self) -> None:
+        self._resize()
+
+    def follow_cursor(self) -> None:
+        row = self.state.row
+        self.scroll_to_region(Region(0, row, 1, 1), animate=False, force=True)
+
+    def render_line(self, y: int) -> Strip:
+        width = self.size.width
+        row = int(self.scroll_offset.y) + y
+        view = self.state.view
+        if row >= len(view):
+            return Strip.blank(width, self.rich_style)
+        i = view[row]
+        store = self.state.store
+        status = store.status(i)
+        ins = store.get(i)
+        findings = self.state.findings(i)
+        errors = sum(f.severity == "error" for f in findings)
+        warnings = len(findings) - errors
+        check = Segment(f" ✘{errors:<2}", Style(color="red")) if errors else (
+            Segment(f" ⚠{warnings:<2}", Style(color="yellow")) if warnings else Segment("    "))
+        tasks = ",".join(t.type for t in ins.tasks)
+        head = [
+            Segment(f"{row + 1:>7} ", Style(dim=True)),
+            Segment(STATUS_MARK[status], STATUS_STYLE[status]),
+            check,
+            Segment(f" {ins.id:<24.24} ", Style(bold=True)),
+            Segment(ins.text),
+        ]
+        if tasks:
+            head.append(Segment(f"  [{tasks}]", Style(color="cyan", dim=True)))
+        strip = Strip(head)
+        base = self.get_component_rich_style("queue-list--cursor") if row == self.state.row else self.rich_style
+        return strip.apply_style(base).crop_extend(0, width, base)

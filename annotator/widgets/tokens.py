@@ -1,0 +1,90 @@
+"""The tokens of the open instruction with their indices, the token cursor and selection, and the current
+grounding layer under them (the class under a chunk's first token, ``·`` under the rest)."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.widgets import Static
+
+from tage_data.grounding import chunks
+
+from .. import edits
+from ..state import AnnotatorState
+
+
+class TokenView(Static):
+    def __init__(self, state: AnnotatorState, **kw):
+        super().__init__(**kw)
+        self.state = state
+
+    def on_mount(self) -> None:
+        self.state.subscribe(self._changed)
+        self._changed("open")
+
+    def on_unmount(self) -> None:
+        self.state.unsubscribe(self._changed)
+
+    def on_resize(self) -> None:
+        self._changed("open")
+
+    def _changed(self, what: str) -> None:
+        if what != "message":
+            self.update(self.render_tokens(max(self.size.width, 40)))
+
+    def render_tokens(self, width: int) -> Text:
+        st = self.state
+        ins = st.instruction
+        if ins is None:
+            return Text("")
+        sel = st.selection
+        path = st.element_path
+        focus = edits.element(ins, path).span if path is not None else None
+        task_tokens = {i for t in ins.tasks for i in range(t.span.start, t.span.end + 1)}
+        arg_tokens = {i for t in ins.tasks for a in t.arguments for i in range(a.span.start, a.span.end + 1)}
+        layer = ins.layer(st.vocabulary)
+        under = [""] * len(ins.tokens)
+        if layer is not None:
+            for c in chunks(layer.tags):
+                for i in range(c.start, min(c.end, len(under) - 1) + 1):
+                    under[i] = c.label if i == c.start else "·"
+        out = Text()
+        groups: list[list[int]] = [[]]
+        used = 0
+        for i, tok in enumerate(ins.tokens):
+            w = max(len(tok), len(str(i)), len(under[i])) + 1
+            if used + w > width and groups[-1]:
+                groups.append([])
+                used = 0
+            groups[-1].append(i)
+            used += w
+        for g in groups:
+            idx, words, ground = Text(), Text(), Text()
+            for i in g:
+                tok = ins.tokens[i]
+                w = max(len(tok), len(str(i)), len(under[i]))
+                idx.append(f"{i:<{w}} ", "dim")
+                style = ""
+                if i in task_tokens:
+                    style = "bold cyan"
+                elif i in arg_tokens:
+                    style = "green"
+                if focus is not None and focus.start <= i <= focus.end:
+                    style += " underline"
+                if sel.start <= i <= sel.end and st.anchor is not None:
+                    style += " on dark_blue"
+                if i == st.cursor:
+                    style += " reverse"
+                words.append(tok, style.strip() or None)
+                words.append(" " * (w - len(tok) + 1))
+                ground.append(f"{under[i]:<{w}} ", "magenta")
+            out.append_text(idx)
+            out.append("\n")
+            out.append_text(words)
+            out.append("\n")
+            out.append_text(ground)
+            out.append("\n")
+        out.append(f"grounding layer {st.vocabulary}", "dim")
+        if len(st.vocabularies()) > 1:
+            out.append(f" (of {len(st.vocabularies())}; v switches)", "dim")
+        out.append(f" · selection {sel.start}-{sel.end}: {ins.phrase(sel)!r}", "dim")
+        return out
