@@ -416,8 +416,10 @@ class AnnotatorState:
     def mark_done(self) -> None:
         self.set_status(Status.done)
 
-    def errors(self) -> list[Finding]:
-        return [f for f in self.findings(self.current)] if self.current is not None else []
+    def errors_if_done(self) -> list[Finding]:
+        """The validator's errors for the open instruction as it would be once marked done."""
+        ins = self._require().model_copy(update={"status": Status.done})
+        return [f for f in check_instruction(ins, self.inventory) if f.severity == "error"]
 
     def cycle_vocabulary(self) -> None:
         names = self.vocabularies()

@@ -178,7 +178,7 @@ class InstructionScreen(Screen):
         self.state.set_status(Status.needs_review)
 
     def action_done(self) -> None:
-        errors = [f for f in self.state.errors() if f.severity == "error"]
+        errors = self.state.errors_if_done()
         if not errors:
             self.state.mark_done()
             return
