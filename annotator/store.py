@@ -161,6 +161,13 @@ class CorpusStore:
         return store
 
     def _scan_statuses(self) -> None:
+        """Every line's status from one regex pass over the bytes, without parsing JSON.
+
+        The top-level ``status`` comes before ``provenance`` in the canonical field order, and only
+        ``provenance.extra`` can hold arbitrary keys (every other object forbids extras; a key inside a string
+        value is escaped, so it never matches). A status match after a ``"provenance"`` key is therefore
+        ambiguous, and that one line is parsed instead.
+        """
         order = list(Status)
         codes = {k: order.index(v) for k, v in _STATUSES.items()}
         for fi, lf in enumerate(self._files):
@@ -169,9 +176,12 @@ class CorpusStore:
             for m in _STATUS.finditer(lf.data):
                 line = bisect_right(lf.starts, m.start()) - 1
                 if line == seen or line < 0:
-                    continue  # only the first match of a line is its top-level status
+                    continue  # only the first match of a line can be its top-level status
                 seen = line
-                self._statuses[base + line] = codes[m.group(1)]
+                if lf.data.rfind(b'"provenance"', lf.starts[line], m.start()) >= 0:
+                    self._statuses[base + line] = order.index(self.original(base + line).status)
+                else:
+                    self._statuses[base + line] = codes[m.group(1)]
 
     # --- reading -----------------------------------------------------------------------------------------
 
