@@ -92,6 +92,8 @@ class CorpusStore:
     overlay: dict[int, Instruction] = field(default_factory=dict)
     dirty: bool = False
     recovered_save: bool = False
+    _counts: Counter | None = None
+    _versions: dict[int, int] = field(default_factory=dict)
 
     # --- opening ------------------------------------------------------------------------------------------
 
@@ -216,12 +218,19 @@ class CorpusStore:
         ins = self.overlay.get(i)
         return ins if ins is not None else self.original(i)
 
+    def version(self, i: int) -> int:
+        """Changes every time instruction ``i`` is edited (a cheap key for caches of what it renders)."""
+        return self._versions.get(i, 0)
+
     def status(self, i: int) -> Status:
         return list(Status)[self._statuses[i]]
 
     def status_counts(self) -> Counter:
-        order = list(Status)
-        return Counter({order[k]: v for k, v in Counter(self._statuses).items()})
+        """Instructions per status (counted once on open, then kept up to date by :meth:`put`)."""
+        if self._counts is None:
+            order = list(Status)
+            self._counts = Counter({order[k]: self._statuses.count(k) for k in range(len(order))})
+        return self._counts
 
     def __iter__(self) -> Iterator[Instruction]:
         for i in range(len(self)):
@@ -230,8 +239,14 @@ class CorpusStore:
     # --- editing -----------------------------------------------------------------------------------------
 
     def put(self, i: int, ins: Instruction) -> None:
+        order = list(Status)
+        old, new = order[self._statuses[i]], ins.status
         self.overlay[i] = ins
-        self._statuses[i] = list(Status).index(ins.status)
+        self._versions[i] = self._versions.get(i, 0) + 1
+        self._statuses[i] = order.index(new)
+        if self._counts is not None:
+            self._counts[old] -= 1
+            self._counts[new] += 1
         self.dirty = True
 
     # --- saving ------------------------------------------------------------------------------------------

@@ -319,3 +319,13 @@ def test_fuzzy_ranking_prefers_prefixes_and_keeps_usual_first():
     assert rank("cp", names)[0] == "Container_portal"
     assert rank("opst", names) == ["Operational_state"]
     assert rank("zz", names) == []
+
+
+def test_guidelines_cover_every_inventory_type():
+    from annotator import guidelines
+    from tage_data.inventory import load_inventory
+
+    inv = load_inventory()
+    missing = [n for n in (*inv.task_types, *inv.argument_types, *inv.modifier_types) if guidelines.section(n) is None]
+    assert missing == []
+    assert "Placing" in guidelines.section("Placing") and "Theme" in guidelines.section("Placing")

@@ -25,14 +25,19 @@ class HelpScreen(ModalScreen[None]):
         self.keys = keys
 
     def compose(self) -> ComposeResult:
-        table = Table(title="tage annotate: keys", expand=True, show_edge=False)
-        table.add_column("where", style="dim", no_wrap=True)
-        table.add_column("key", style="bold cyan", no_wrap=True)
-        table.add_column("does")
+        table = Table(title="tage annotate: keys", expand=True, show_edge=False, show_header=True)
+        table.add_column("key", style="bold cyan", no_wrap=True, min_width=12)
+        table.add_column("does", ratio=1)
         table.add_column("binding id", style="dim", no_wrap=True)
+        group = None
         for a in ACTIONS:
-            table.add_row(GROUPS[a.id.split(".")[0]], display_key(self.keys.get(a.id, a.keys)), a.description, a.id)
-        table.add_row("pickers", "type / enter / escape", "filter / choose / cancel", "")
+            where = a.id.split(".")[0]
+            if where != group:
+                group = where
+                table.add_row(f"[bold]{GROUPS[where]}[/]", "", "", end_section=False)
+            table.add_row(display_key(self.keys.get(a.id, a.keys)), a.description, a.id)
+        table.add_row("[bold]Pickers[/]", "", "")
+        table.add_row("type · enter · escape", "filter · choose · cancel", "")
         with VerticalScroll(id="help"):
             yield Static(table)
             yield Static(Markdown("Keys are configurable: see *docs/annotator.md* (`--keys FILE`)."))

@@ -50,12 +50,12 @@ class InstructionScreen(Screen):
 
     def _changed(self, what: str) -> None:
         st = self.state
-        if st.current is None or what == "message":
+        if st.current is None or what not in ("open", "edit"):
             return
         ins = st.instruction
         where = st.store.where(st.current)
         self.query_one("#instruction-title", Static).update(
-            f" {ins.id} · {ins.status.value} · {where}" + (f" · last edit {ins.annotator}" if ins.annotator else ""))
+            f" {ins.id} · {ins.status.value} · {where}" + (f" · last edit {ins.annotator}" if ins.annotator else ""), layout=False)
 
     # --- moving ---------------------------------------------------------------------------------------
 

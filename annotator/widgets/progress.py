@@ -12,6 +12,7 @@ class ProgressLine(Static):
     def __init__(self, state: AnnotatorState, **kw):
         super().__init__(**kw)
         self.state = state
+        self._shown: str | None = None
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -36,7 +37,9 @@ class ProgressLine(Static):
             t.append(f" · filter: {self.state.filter.describe()} ({len(self.state.view):,})", "cyan")
         if self.state.store.dirty:
             t.append(" · unsaved (journaled)", "yellow")
-        self.update(t)
+        if t.plain != self._shown:  # one fixed-height line: repaint it only when it changes, without layout
+            self._shown = t.plain
+            self.update(t, layout=False)
 
 
 class MessageLine(Static):
@@ -45,6 +48,7 @@ class MessageLine(Static):
     def __init__(self, state: AnnotatorState, **kw):
         super().__init__(**kw)
         self.state = state
+        self._shown: str | None = None
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -54,4 +58,7 @@ class MessageLine(Static):
         self.state.unsubscribe(self._changed)
 
     def _changed(self, what: str) -> None:
-        self.update(Text(" " + self.state.message if self.state.message else ""))
+        text = " " + self.state.message if self.state.message else ""
+        if text != self._shown:
+            self._shown = text
+            self.update(Text(text), layout=False)

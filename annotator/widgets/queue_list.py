@@ -24,6 +24,8 @@ class QueueList(ScrollView, can_focus=True):
     def __init__(self, state: AnnotatorState, **kw):
         super().__init__(**kw)
         self.state = state
+        self._row = state.row
+        self._lines: dict[tuple, Strip] = {}  # rendered rows, keyed by what they show
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -36,7 +38,17 @@ class QueueList(ScrollView, can_focus=True):
         self.virtual_size = Size(self.size.width, len(self.state.view))
 
     def _changed(self, what: str) -> None:
-        if what in ("view", "edit", "open", "row"):
+        if what == "row":
+            # moving the cursor repaints two rows, unless the list has to scroll
+            old, self._row = self._row, self.state.row
+            top = int(self.scroll_offset.y)
+            if top <= self._row < top + self.size.height:
+                self.refresh_line(old - top)
+                self.refresh_line(self._row - top)
+                return
+            self.follow_cursor()
+        elif what in ("view", "edit", "open"):
+            self._row = self.state.row
             self._resize()
             self.follow_cursor()
             self.refresh()
@@ -56,8 +68,17 @@ class QueueList(ScrollView, can_focus=True):
             return Strip.blank(width, self.rich_style)
         i = view[row]
         store = self.state.store
-        status = store.status(i)
         ins = store.get(i)
+        key = (i, store.version(i), row == self.state.row, width)
+        strip = self._lines.get(key)
+        if strip is None:
+            if len(self._lines) > 512:
+                self._lines.clear()
+            strip = self._lines[key] = self._render_row(row, i, ins, width)
+        return strip
+
+    def _render_row(self, row: int, i: int, ins, width: int) -> Strip:
+        status = self.state.store.status(i)
         findings = self.state.findings(i)
         errors = sum(f.severity == "error" for f in findings)
         warnings = len(findings) - errors

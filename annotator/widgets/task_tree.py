@@ -28,6 +28,7 @@ class TaskTree(Static):
     def __init__(self, state: AnnotatorState, **kw):
         super().__init__(**kw)
         self.state = state
+        self._shown: tuple | None = None
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -37,8 +38,14 @@ class TaskTree(Static):
         self.state.unsubscribe(self._changed)
 
     def _changed(self, what: str) -> None:
-        if what != "message":
-            self.update(self.render_tree())
+        if what == "message":
+            return
+        st = self.state
+        key = (st.current, None if st.current is None else st.store.version(st.current), st.element)
+        if what == "cursor" and key == self._shown:
+            return  # the token cursor moved: the tree is unchanged
+        self._shown = key
+        self.update(self.render_tree(), layout=what != "cursor")
 
     def render_tree(self) -> Text:
         st = self.state

@@ -29,7 +29,8 @@ class TokenView(Static):
 
     def _changed(self, what: str) -> None:
         if what != "message":
-            self.update(self.render_tokens(max(self.size.width, 40)))
+            # moving the cursor keeps every line's width: no layout pass needed
+            self.update(self.render_tokens(max(self.size.width, 40)), layout=what != "cursor")
 
     def render_tokens(self, width: int) -> Text:
         st = self.state

@@ -1,0 +1,125 @@
+"""How fast `tage annotate` opens a big queue and answers a key.
+
+    PYTHONPATH=. python benchmarks/bench_annotator.py [--n 200000] [--keys 40]
+
+1. Writes a generated corpus of N invented instructions (a tenth annotated and done).
+2. Times opening it in-process (index the lines, scan statuses, open the journal: what `tage annotate` does
+   before the first screen).
+3. Starts the real `python -m tage_data.cli annotate` in a pseudo-terminal and times process start to the
+   first screen (Python and Textual start-up included).
+4. Keypress-to-screen latency in that terminal: the time from writing a key to the first bytes of the
+   redrawn screen, for moving in the queue (j/k) and moving the token cursor (right/left) with an
+   instruction open. Prints the median, 95th percentile and maximum.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tage_data.corpus import write_corpus  # noqa: E402
+from tage_data.model import Argument, Instruction, Span, Status, Task, tokenize  # noqa: E402
+
+OBJECTS = ["mug", "book", "plate", "towel", "lamp", "remote", "apple", "bottle", "pillow", "box"]
+PLACES = ["table", "shelf", "counter", "sofa", "desk", "sink", "bed", "cabinet", "floor", "chair"]
+
+
+def generate(n: int):
+    for i in range(n):
+        obj, place = OBJECTS[i % 10], PLACES[(i // 10) % 10]
+        text = f"please put the {obj} number {i} on the {place} near the window"
+        toks = tokenize(text)
+        if i % 10 == 0:
+            tasks = (Task(span=Span(start=1, end=1), type="Placing",
+                          arguments=(Argument(span=Span(start=3, end=3), type="Theme"),
+                                     Argument(span=Span(start=8, end=8), type="Goal"))),)
+            yield Instruction(id=f"bench/{i:06d}", text=text, tokens=toks, tasks=tasks, split="train", status=Status.done)
+        else:
+            yield Instruction(id=f"bench/{i:06d}", text=text, tokens=toks, split="train")
+
+
+def open_in_process(corpus: Path, repeats: int = 3) -> float:
+    from annotator.state import AnnotatorState
+
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        state = AnnotatorState.open(corpus, annotator="bench")
+        best = min(best, time.perf_counter() - t)
+        assert len(state.store) > 0
+        state.close()
+    return best
+
+
+def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]:
+    import pexpect
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TERM": "xterm-256color"}
+    t0 = time.perf_counter()
+    child = pexpect.spawn(sys.executable, ["-m", "tage_data.cli", "annotate", str(corpus), "--annotator", "bench"],
+                          env=env, dimensions=(40, 120), timeout=60)
+    child.expect(rb"done [\d,]+/")
+    first_screen = time.perf_counter() - t0
+
+    def quiet(seconds: float = 0.25) -> None:
+        while True:
+            try:
+                child.read_nonblocking(65536, timeout=seconds)
+            except pexpect.TIMEOUT:
+                return
+
+    def latency(key: bytes) -> float:
+        quiet()
+        t = time.perf_counter()
+        child.send(key)
+        child.read_nonblocking(1, timeout=5)  # the first byte of the redraw
+        return time.perf_counter() - t
+
+    quiet(1.0)
+    out: dict[str, list[float]] = {"queue j/k": [], "token cursor right/left": []}
+    for i in range(keys):
+        out["queue j/k"].append(latency(b"j" if i % 2 == 0 else b"k"))
+    child.send(b"\r")
+    quiet(1.0)
+    for i in range(keys):
+        out["token cursor right/left"].append(latency(b"\x1b[C" if i % 2 == 0 else b"\x1b[D"))
+    child.send(b"\x1b")
+    quiet(0.5)
+    child.send(b"q")
+    child.expect(pexpect.EOF, timeout=120)
+    child.close()
+    return first_screen, out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=200_000)
+    ap.add_argument("--keys", type=int, default=40)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        corpus = Path(tmp) / "bench-corpus"
+        t = time.perf_counter()
+        write_corpus(corpus, generate(args.n), name="bench")
+        size = sum(f.stat().st_size for f in corpus.iterdir())
+        print(f"generated {args.n:,} instructions ({size / 1e6:.1f} MB) in {time.perf_counter() - t:.1f} s")
+        opened = open_in_process(corpus)
+        print(f"open in-process (index lines, scan statuses, journal): {opened * 1000:.0f} ms  (target < 2000 ms)")
+        first, lat = pty_session(corpus, args.keys)
+        print(f"process start to first screen in a pty (Python + Textual start-up included): {first * 1000:.0f} ms")
+        for name, xs in lat.items():
+            xs = sorted(xs)
+            p95 = xs[min(len(xs) - 1, int(0.95 * len(xs)))]
+            print(f"keypress to screen, {name}: median {statistics.median(xs) * 1000:.1f} ms, "
+                  f"p95 {p95 * 1000:.1f} ms, max {xs[-1] * 1000:.1f} ms over {len(xs)} keys  (target < 50 ms)")
+
+
+if __name__ == "__main__":
+    main()

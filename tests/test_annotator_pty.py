@@ -1,0 +1,58 @@
+"""The real `tage annotate` process in a pseudo-terminal: annotate one instruction with the issue's keys,
+quit with q, and check the saved corpus."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+from tage_data.model import Span, Status
+
+from _annotator_helpers import make_corpus, saved
+
+pexpect = pytest.importorskip("pexpect")
+
+ROOT = Path(__file__).resolve().parents[1]
+RIGHT, SHIFT_RIGHT, ENTER = "\x1b[C", "\x1b[1;2C", "\r"
+
+
+def settle(child, seconds: float = 0.35) -> None:
+    """Let the app handle what was sent (and keep the pty drained)."""
+    child.expect([pexpect.TIMEOUT, pexpect.EOF], timeout=seconds)
+
+
+def send(child, *keys: str) -> None:
+    for k in keys:
+        child.send(k)
+        settle(child, 0.15)
+    settle(child)
+
+
+def test_annotate_in_a_pty_end_to_end(tmp_path):
+    corpus = make_corpus(tmp_path / "corpus")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TERM": "xterm-256color", "COLUMNS": "110", "LINES": "32"}
+    child = pexpect.spawn(sys.executable, ["-m", "tage_data.cli", "annotate", str(corpus), "--annotator", "pty-user"],
+                          env=env, cwd=str(tmp_path), dimensions=(32, 110), encoding="utf-8", timeout=30)
+    try:
+        child.expect("done 0/5", timeout=60)  # the queue is on screen
+        settle(child)
+        send(child, "j", "k", ENTER)  # down, up, open "put the red mug on the shelf"
+        send(child, "t", "Placing", ENTER)
+        send(child, RIGHT, RIGHT, SHIFT_RIGHT, "a", "Theme", ENTER)
+        send(child, RIGHT, RIGHT, RIGHT, "a", "Goal", ENTER)
+        send(child, "g", "shelf", ENTER)
+        send(child, "d")
+        child.send("q")
+        child.expect(pexpect.EOF, timeout=60)
+    finally:
+        child.close()
+    assert child.exitstatus == 0, child.before
+    ins = saved(corpus)["toy/000"]
+    task = ins.tasks[0]
+    assert (task.type, task.span) == ("Placing", Span(start=0, end=0))
+    assert [(a.type, a.span.start, a.span.end) for a in task.arguments] == [("Theme", 2, 3), ("Goal", 6, 6)]
+    assert ins.layer("tage-release@1").tags[6] == "B-shelf"
+    assert ins.status is Status.done and ins.annotator == "pty-user"

@@ -1,0 +1,42 @@
+"""Snapshots of the main screens at a fixed terminal size (pytest-textual-snapshot; update them with
+``pytest tests/test_annotator_snapshots.py --snapshot-update`` after checking the change is wanted)."""
+
+from __future__ import annotations
+
+import pytest
+
+from _annotator_helpers import annotated, make_corpus
+from annotator.app import AnnotatorApp
+from annotator.state import AnnotatorState
+
+SIZE = (100, 30)
+
+
+@pytest.fixture
+def app(tmp_path, monkeypatch):
+    # a relative path keeps tmp_path out of the screen
+    monkeypatch.chdir(tmp_path)
+    make_corpus(tmp_path / "corpus", [annotated()])
+    state = AnnotatorState.open("corpus", annotator="snap", clock=lambda: 0.0)
+    yield AnnotatorApp(state)
+    state.close()
+
+
+def test_queue_screen(snap_compare, app):
+    assert snap_compare(app, press=["j", "j"], terminal_size=SIZE)
+
+
+def test_instruction_screen_with_tree_grounding_and_problems(snap_compare, app):
+    # the annotated instruction: two tasks sharing "cup", grounding under the tokens; add a task with no
+    # arguments so that the problems panel has something to show
+    press = ["j"] * 5 + ["enter", "right", "right", "right", "right", "right", "right", "right", "right"]
+    assert snap_compare(app, press=press, terminal_size=SIZE)
+
+
+def test_argument_picker_with_usual_types_and_guidelines(snap_compare, app):
+    press = ["j"] * 5 + ["enter", "down", "right", "right", "right", "a", "t"]
+    assert snap_compare(app, press=press, terminal_size=SIZE)
+
+
+def test_help_screen(snap_compare, app):
+    assert snap_compare(app, press=["question_mark"], terminal_size=SIZE)
