@@ -10,6 +10,8 @@
 4. Keypress-to-screen latency in that terminal: the time from writing a key to the first bytes of the
    redrawn screen, for moving in the queue (j/k) and moving the token cursor (right/left) with an
    instruction open. Prints the median, 95th percentile and maximum.
+5. The same latency for a minimal Textual app (one Static updated per key), measured the same way: the
+   floor that Textual and this machine set, so the annotator's own share is the difference.
 """
 
 from __future__ import annotations
@@ -99,6 +101,62 @@ def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]
     return first_screen, out
 
 
+MINIMAL_APP = """
+from textual.app import App
+from textual.widgets import Static
+
+class Minimal(App):
+    BINDINGS = [("j", "step"), ("k", "step"), ("q", "quit")]
+    n = 0
+
+    def compose(self):
+        yield Static("done 0/", id="s")
+
+    def action_step(self):
+        self.n += 1
+        self.query_one("#s").update(f"done {self.n}/")
+
+Minimal().run()
+"""
+
+
+def minimal_baseline(tmp: Path, keys: int) -> list[float]:
+    import pexpect
+
+    script = tmp / "minimal_app.py"
+    script.write_text(MINIMAL_APP)
+    child = pexpect.spawn(sys.executable, [str(script)], env={**os.environ, "TERM": "xterm-256color"},
+                          dimensions=(40, 120), timeout=60)
+    child.expect(rb"done")
+    xs = []
+
+    def quiet(seconds: float = 0.25) -> None:
+        while True:
+            try:
+                child.read_nonblocking(65536, timeout=seconds)
+            except pexpect.TIMEOUT:
+                return
+
+    quiet(1.0)
+    for i in range(keys):
+        quiet()
+        t = time.perf_counter()
+        child.send(b"j" if i % 2 == 0 else b"k")
+        child.read_nonblocking(1, timeout=5)
+        xs.append(time.perf_counter() - t)
+    child.send(b"q")
+    child.expect(pexpect.EOF, timeout=60)
+    child.close()
+    return xs
+
+
+def report(name: str, xs: list[float]) -> None:
+    xs = sorted(xs)
+    p95 = xs[min(len(xs) - 1, int(0.95 * len(xs)))]
+    print(f"keypress to screen, {name}: median {statistics.median(xs) * 1000:.1f} ms, "
+          f"p95 {p95 * 1000:.1f} ms, max {xs[-1] * 1000:.1f} ms over {len(xs)} keys  (target < 50 ms)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=200_000)
@@ -115,10 +173,9 @@ def main() -> None:
         first, lat = pty_session(corpus, args.keys)
         print(f"process start to first screen in a pty (Python + Textual start-up included): {first * 1000:.0f} ms")
         for name, xs in lat.items():
-            xs = sorted(xs)
-            p95 = xs[min(len(xs) - 1, int(0.95 * len(xs)))]
-            print(f"keypress to screen, {name}: median {statistics.median(xs) * 1000:.1f} ms, "
-                  f"p95 {p95 * 1000:.1f} ms, max {xs[-1] * 1000:.1f} ms over {len(xs)} keys  (target < 50 ms)")
+            report(name, xs)
+        report("baseline: minimal Textual app, same terminal", minimal_baseline(Path(tmp), args.keys))
+        print(f"(load average while measuring: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
 
 
 if __name__ == "__main__":

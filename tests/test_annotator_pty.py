@@ -56,3 +56,19 @@ def test_annotate_in_a_pty_end_to_end(tmp_path):
     assert [(a.type, a.span.start, a.span.end) for a in task.arguments] == [("Theme", 2, 3), ("Goal", 6, 6)]
     assert ins.layer("tage-release@1").tags[6] == "B-shelf"
     assert ins.status is Status.done and ins.annotator == "pty-user"
+
+
+def test_cli_reports_bad_input_clearly(tmp_path):
+    import subprocess
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "300"}
+    flat = lambda text: " ".join(text.split())  # rich may still wrap long paths
+    r = subprocess.run([sys.executable, "-m", "tage_data.cli", "annotate", str(tmp_path / "nope")],
+                       env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "no such corpus" in flat(r.stderr) and "Traceback" not in r.stderr
+    keys = tmp_path / "keys.toml"
+    keys.write_text('"instruction.nonsense" = "z"\n')
+    make_corpus(tmp_path / "c")
+    r = subprocess.run([sys.executable, "-m", "tage_data.cli", "annotate", str(tmp_path / "c"), "--keys", str(keys)],
+                       env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "unknown binding id" in flat(r.stderr) and "keys.toml" in flat(r.stderr)

@@ -27,9 +27,9 @@ def test_queue_screen(snap_compare, app):
 
 
 def test_instruction_screen_with_tree_grounding_and_problems(snap_compare, app):
-    # the annotated instruction: two tasks sharing "cup", grounding under the tokens; add a task with no
-    # arguments so that the problems panel has something to show
-    press = ["j"] * 5 + ["enter", "right", "right", "right", "right", "right", "right", "right", "right"]
+    # the annotated instruction: two tasks sharing "cup", grounding under the tokens; then a task with no
+    # arguments on "on the" (a selection), so that the tree and the problems panel show findings
+    press = ["j"] * 5 + ["enter"] + ["right"] * 7 + ["shift+right", "t", "M", "o", "t", "enter", "shift+left"]
     assert snap_compare(app, press=press, terminal_size=SIZE)
 
 
