@@ -7,7 +7,7 @@
    before the first screen).
 3. Starts the real `python -m tage_data.cli annotate` in a pseudo-terminal and times process start to the
    first screen (Python and Textual start-up included).
-4. Keypress-to-screen latency in that terminal: the time from writing a key to the first bytes of the
+4. Keypress-to-screen latency in that terminal: the time from writing a key to the last byte of the
    redrawn screen, for moving in the queue (j/k) and moving the token cursor (right/left) with an
    instruction open. Prints the median, 95th percentile and maximum.
 5. The same latency for a minimal Textual app (one Static updated per key), measured the same way: the
@@ -68,6 +68,7 @@ def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]
     t0 = time.perf_counter()
     child = pexpect.spawn(sys.executable, ["-m", "tage_data.cli", "annotate", str(corpus), "--annotator", "bench"],
                           env=env, dimensions=(40, 120), timeout=60)
+    child.delaybeforesend = None  # pexpect sleeps 50 ms before every send by default
     child.expect(rb"done [\d,]+/")
     first_screen = time.perf_counter() - t0
 
@@ -79,11 +80,18 @@ def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]
                 return
 
     def latency(key: bytes) -> float:
+        """Key written -> last byte of the redraw (output then stays quiet for 30 ms)."""
         quiet()
         t = time.perf_counter()
         child.send(key)
-        child.read_nonblocking(1, timeout=5)  # the first byte of the redraw
-        return time.perf_counter() - t
+        child.read_nonblocking(65536, timeout=5)
+        last = time.perf_counter()
+        while True:
+            try:
+                child.read_nonblocking(65536, timeout=0.03)
+                last = time.perf_counter()
+            except pexpect.TIMEOUT:
+                return last - t
 
     quiet(1.0)
     out: dict[str, list[float]] = {"queue j/k": [], "token cursor right/left": []}
@@ -127,6 +135,7 @@ def minimal_baseline(tmp: Path, keys: int) -> list[float]:
     script.write_text(MINIMAL_APP)
     child = pexpect.spawn(sys.executable, [str(script)], env={**os.environ, "TERM": "xterm-256color"},
                           dimensions=(40, 120), timeout=60)
+    child.delaybeforesend = None
     child.expect(rb"done")
     xs = []
 
@@ -142,8 +151,15 @@ def minimal_baseline(tmp: Path, keys: int) -> list[float]:
         quiet()
         t = time.perf_counter()
         child.send(b"j" if i % 2 == 0 else b"k")
-        child.read_nonblocking(1, timeout=5)
-        xs.append(time.perf_counter() - t)
+        child.read_nonblocking(65536, timeout=5)
+        last = time.perf_counter()
+        while True:
+            try:
+                child.read_nonblocking(65536, timeout=0.03)
+                last = time.perf_counter()
+            except pexpect.TIMEOUT:
+                break
+        xs.append(last - t)
     child.send(b"q")
     child.expect(pexpect.EOF, timeout=60)
     child.close()
