@@ -9,7 +9,7 @@
    first screen (Python and Textual start-up included).
 4. Keypress-to-screen latency in that terminal: the time from writing a key to the last byte of the
    redrawn screen, for moving in the queue (j/k) and moving the token cursor (right/left) with an
-   instruction open. Prints the median, 95th percentile and maximum.
+   instruction open, and for an edit (``d``, which journals and fsyncs before it shows). Prints the median, 95th percentile and maximum.
 5. The same latency for a minimal Textual app (one Static updated per key), measured the same way: the
    floor that Textual and this machine set, so the annotator's own share is the difference.
 """
@@ -94,13 +94,16 @@ def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]
                 return last - t
 
     quiet(1.0)
-    out: dict[str, list[float]] = {"queue j/k": [], "token cursor right/left": []}
+    out: dict[str, list[float]] = {"queue j/k": [], "token cursor right/left": [],
+                                   "d on a valid instruction (an edit: journal write + fsync first)": []}
     for i in range(keys):
         out["queue j/k"].append(latency(b"j" if i % 2 == 0 else b"k"))
     child.send(b"\r")
     quiet(1.0)
     for i in range(keys):
         out["token cursor right/left"].append(latency(b"\x1b[C" if i % 2 == 0 else b"\x1b[D"))
+    for i in range(keys):
+        out["d on a valid instruction (an edit: journal write + fsync first)"].append(latency(b"d"))
     child.send(b"\x1b")
     quiet(0.5)
     child.send(b"q")

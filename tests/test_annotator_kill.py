@@ -79,7 +79,10 @@ def reference(tmp: Path, filler: int, keys_file: Path, n_keys: int) -> list[list
     return states
 
 
-def kill_once(tmp: Path, pristine: Path, keys_file: Path, states: list[list[str]], rng: random.Random, run: int) -> tuple[int, int]:
+def kill_once(tmp: Path, pristine: Path, keys_file: Path, states: list[list[str]], rng: random.Random,
+              run: int) -> tuple[int, bool, bool]:
+    """One killed session; returns (last acknowledged key, whether the key in flight was recovered too (it
+    changed the corpus and its change survived), whether a save was in progress)."""
     corpus = tmp / f"run{run}"
     shutil.copytree(pristine, corpus)
     target = rng.randint(1, len(states) - 2)  # kill after this key was acknowledged, plus a random delay
@@ -98,12 +101,14 @@ def kill_once(tmp: Path, pristine: Path, keys_file: Path, states: list[list[str]
     for line in rest.splitlines():  # ACKs that were already written when the kill landed
         last = int(line.split()[1])
     assert proc.returncode == -signal.SIGKILL, err[-2000:]
+    mid_save = any(p.name.startswith(f".{corpus.name}.") for p in tmp.iterdir())  # atomic save's temp or .old
     got = recovered(corpus)
     matches = [k for k, s in enumerate(states) if s == got]
     assert matches, f"run {run}: the recovered corpus equals no state of the session (last ack {last})"
     assert any(last <= k <= last + 1 for k in matches) or states[last] == got, (
         f"run {run}: recovered state {matches} but key {last} had been acknowledged")
-    return last, matches[-1]
+    took_in_flight = last + 1 < len(states) and got == states[last + 1] != states[last]
+    return last, took_in_flight, mid_save
 
 
 def soak(tmp_path: Path, kills: int, filler: int, seed: int, keys: list[str] = KEYS) -> None:
@@ -113,8 +118,11 @@ def soak(tmp_path: Path, kills: int, filler: int, seed: int, keys: list[str] = K
     assert states[-1] != states[0]  # the session changes the corpus: the check can fail
     pristine = make_corpus(tmp_path / "pristine", filler)
     rng = random.Random(seed)
-    for run in range(kills):
-        kill_once(tmp_path, pristine, keys_file, states, rng, run)
+    outcomes = [kill_once(tmp_path, pristine, keys_file, states, rng, run) for run in range(kills)]
+    in_flight = sum(flight for _, flight, _ in outcomes)
+    saves = sum(mid for _, _, mid in outcomes)
+    print(f"\n{kills} SIGKILLs: {in_flight} recovered an edit still in flight, {kills - in_flight} exactly the last "
+          f"acknowledged state; {saves} landed inside a save; none lost an acknowledged key")
 
 
 def test_sigkill_loses_at_most_the_keystroke_in_flight_fast(tmp_path):

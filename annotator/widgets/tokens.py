@@ -16,6 +16,7 @@ class TokenView(Static):
     def __init__(self, state: AnnotatorState, **kw):
         super().__init__(**kw)
         self.state = state
+        self._lines = -1
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -29,8 +30,11 @@ class TokenView(Static):
 
     def _changed(self, what: str) -> None:
         if what != "message":
-            # moving the cursor keeps every line's width: no layout pass needed
-            self.update(self.render_tokens(max(self.size.width, 40)), layout=what != "cursor")
+            # a layout pass (a full repaint) only when the number of lines changes
+            text = self.render_tokens(max(self.size.width, 40))
+            lines = text.plain.count("\n")
+            self.update(text, layout=lines != self._lines)
+            self._lines = lines
 
     def render_tokens(self, width: int) -> Text:
         st = self.state
