@@ -55,3 +55,42 @@ def sync(fn):
         return asyncio.run(fn(*args, **kwargs))
 
     return wrapper
+
+
+async def settle(app) -> None:
+    """Wait until every message queue in the app is empty twice in a row: all keys sent are handled.
+
+    Handlers run in the test's event loop, so an empty queue everywhere means no key is waiting or
+    half-handled. Much faster than ``pilot.press``'s wait-for-CPU-idle (two 20 ms sleeps per key)."""
+    import asyncio
+
+    quiet = 0
+    for _ in range(5000):
+        await asyncio.sleep(0.0005)
+        nodes = [app, *(n for screen in app.screen_stack for n in screen.walk_children(with_self=True))]
+        busy = any(n.message_queue_size for n in nodes)
+        quiet = 0 if busy else quiet + 1
+        if quiet >= 3:
+            return
+    raise TimeoutError("the app did not settle")
+
+
+def key_event(key: str):
+    """The Key event Textual's pilot would send for ``key`` (a key name or one character)."""
+    from textual import events
+    from textual.keys import _character_to_key
+
+    if len(key) == 1:
+        name = key if key.isalnum() else _character_to_key(key)
+        return events.Key(name, key)
+    return events.Key(key, "\r" if key == "enter" else None)
+
+
+async def press(pilot, *keys: str) -> None:
+    """Press keys one at a time, each handled completely before the next (like ``pilot.press``, faster)."""
+    app = pilot.app
+    for key in keys:
+        ev = key_event(key)
+        ev.set_sender(app)
+        app._driver.send_message(ev)
+        await settle(app)

@@ -9,7 +9,7 @@ import pytest
 
 from tage_data.model import Span, Status
 
-from _annotator_helpers import annotated, make_corpus, saved, sync
+from _annotator_helpers import annotated, make_corpus, press, saved, sync
 from annotator.app import AnnotatorApp
 from annotator.screens.confirm import ConfirmScreen
 from annotator.screens.help import HelpScreen
@@ -27,7 +27,7 @@ def keys_for(text: str) -> list[str]:
 async def pick(pilot, name: str) -> None:
     """Type a picker's filter and choose."""
     assert isinstance(pilot.app.screen, PickerScreen), pilot.app.screen
-    await pilot.press(*keys_for(name), "enter")
+    await press(pilot, *keys_for(name), "enter")
 
 
 @pytest.fixture
@@ -43,20 +43,20 @@ def app_for(corpus: Path, **kw) -> AnnotatorApp:
 async def test_annotate_one_instruction_end_to_end(corpus):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("enter")  # open "put the red mug on the shelf"
+        await press(pilot, "enter")  # open "put the red mug on the shelf"
         assert isinstance(app.screen, InstructionScreen)
-        await pilot.press("t")
+        await press(pilot, "t")
         await pick(pilot, "Placing")
-        await pilot.press("right", "right", "shift+right", "a")  # "red mug"
+        await press(pilot, "right", "right", "shift+right", "a")  # "red mug"
         await pick(pilot, "Theme")
-        await pilot.press("m")  # modifier on the current argument: "red"
+        await press(pilot, "m")  # modifier on the current argument: "red"
         await pick(pilot, "isColour")
-        await pilot.press("shift+left")  # the selection is the argument's span minus "mug": fix it below
-        await pilot.press("right", "right", "right", "right", "a")  # "shelf"
+        await press(pilot, "shift+left")  # the selection is the argument's span minus "mug": fix it below
+        await press(pilot, "right", "right", "right", "right", "a")  # "shelf"
         await pick(pilot, "Goal")
-        await pilot.press("g")
+        await press(pilot, "g")
         await pick(pilot, "shelf")
-        await pilot.press("d", "q")
+        await press(pilot, "d", "q")
     ins = saved(corpus)["toy/000"]
     t = ins.tasks[0]
     assert (t.type, t.span) == ("Placing", Span(start=0, end=0))
@@ -70,22 +70,22 @@ async def test_annotate_one_instruction_end_to_end(corpus):
 async def test_sharing_second_type_and_coreference_by_reuse(corpus):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("j", "j", "j", "enter")  # "pick up the book and bring it to me"
-        await pilot.press("shift+right", "t")
+        await press(pilot, "j", "j", "j", "enter")  # "pick up the book and bring it to me"
+        await press(pilot, "shift+right", "t")
         await pick(pilot, "Picking")
-        await pilot.press("right", "right", "a")  # "book"
+        await press(pilot, "right", "right", "a")  # "book"
         await pick(pilot, "Theme")
-        await pilot.press("right", "right", "t")  # "bring"
+        await press(pilot, "right", "right", "t")  # "bring"
         await pick(pilot, "Bringing")
         # "it" is annotated by pointing at its antecedent: reuse the span of "book"
-        await pilot.press("r")
+        await press(pilot, "r")
         await pick(pilot, "3-3")
         await pick(pilot, "Theme")
         # one span with a second type in the same task
-        await pilot.press("r")
+        await press(pilot, "r")
         await pick(pilot, "3-3")
         await pick(pilot, "Source")
-        await pilot.press("ctrl+s")
+        await press(pilot, "ctrl+s")
         await pilot.pause()
     ins = saved(corpus)["toy/003"]
     picking, bringing = ins.tasks
@@ -100,16 +100,16 @@ async def test_edit_delete_boundaries_and_reorder(tmp_path):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
         for _ in range(5):
-            await pilot.press("j")
-        await pilot.press("enter")  # "pick up the cup and place it on the table": Picking, Placing
-        await pilot.press("down", "down")  # task 1 (Picking), then its argument Theme
-        await pilot.press("e")
+            await press(pilot, "j")
+        await press(pilot, "enter")  # "pick up the cup and place it on the table": Picking, Placing
+        await press(pilot, "down", "down")  # task 1 (Picking), then its argument Theme
+        await press(pilot, "e")
         await pick(pilot, "Source")  # change the argument's type
-        await pilot.press("right", "right", "shift+right", "b")  # change its boundaries to 2-3 ("the cup")
-        await pilot.press("up", "right_square_bracket")  # move Picking after Placing
+        await press(pilot, "right", "right", "shift+right", "b")  # change its boundaries to 2-3 ("the cup")
+        await press(pilot, "up", "right_square_bracket")  # move Picking after Placing
         assert [t.type for t in app.state.instruction.tasks] == ["Placing", "Picking"]
-        await pilot.press("up", "x")  # the element before Picking is Placing's Goal: delete it
-        await pilot.press("q")
+        await press(pilot, "up", "x")  # the element before Picking is Placing's Goal: delete it
+        await press(pilot, "q")
     ins = saved(corpus)["toy/009"]
     placing, picking = ins.tasks
     assert (placing.type, picking.type) == ("Placing", "Picking")
@@ -128,20 +128,20 @@ async def test_grounding_mode_bio_and_layers(tmp_path):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
         for _ in range(5):
-            await pilot.press("j")
-        await pilot.press("enter")
-        await pilot.press("right", "right", "right", "right", "right", "right", "right", "right", "shift+right")  # 8-9
-        await pilot.press("g")
+            await press(pilot, "j")
+        await press(pilot, "enter")
+        await press(pilot, "right", "right", "right", "right", "right", "right", "right", "right", "shift+right")  # 8-9
+        await press(pilot, "g")
         await pick(pilot, "table")
-        await pilot.press("left", "left", "left", "left", "left", "left")  # token 3 "cup"
-        await pilot.press("g")
+        await press(pilot, "left", "left", "left", "left", "left", "left")  # token 3 "cup"
+        await press(pilot, "g")
         await pick(pilot, "cup")
-        await pilot.press("x")  # no element chosen: removes the chunk under the cursor (cup)
-        await pilot.press("g")
+        await press(pilot, "x")  # no element chosen: removes the chunk under the cursor (cup)
+        await press(pilot, "g")
         await pick(pilot, "cup")
-        await pilot.press("v")  # the other layer: its vocabulary is unknown, grounding says so
+        await press(pilot, "v")  # the other layer: its vocabulary is unknown, grounding says so
         assert app.state.vocabulary == "other@1"
-        await pilot.press("q")
+        await press(pilot, "q")
     ins = saved(corpus)["toy/009"]
     assert ins.layer("tage-release@1").tags == ("O", "O", "O", "B-cup", "O", "O", "O", "O", "B-table", "I-table")
     assert ins.layer("other@1").tags == ("O",) * 10
@@ -151,27 +151,27 @@ async def test_grounding_mode_bio_and_layers(tmp_path):
 async def test_live_validation_and_done_with_errors_asks(corpus):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("enter", "d")  # done without tasks would be an error (TG603): it asks first
+        await press(pilot, "enter", "d")  # done without tasks would be an error (TG603): it asks first
         assert isinstance(app.screen, ConfirmScreen)
-        await pilot.press("n")
+        await press(pilot, "n")
         assert app.state.instruction.status is Status.todo
-        await pilot.press("t")
+        await press(pilot, "t")
         await pick(pilot, "Placing")
         # a task with no arguments: a warning, inline in the tree and in the panel, as soon as it exists
         assert "TG301" in str(app.screen.query_one("#problems").render())
         assert "TG301" in str(app.screen.query_one("#tree").render())
-        await pilot.press("right", "right", "right", "a")
+        await press(pilot, "right", "right", "right", "a")
         await pick(pilot, "Theme")
         assert "no problems" in str(app.screen.query_one("#problems").render())
-        await pilot.press("a")
+        await press(pilot, "a")
         await pick(pilot, "Theme")  # the same argument twice in one task: an error (TG303)
         assert "TG303" in str(app.screen.query_one("#problems").render())
-        await pilot.press("d")
+        await press(pilot, "d")
         assert isinstance(app.screen, ConfirmScreen)
-        await pilot.press("y")
-        await pilot.press("n", "d")  # the next instruction has no tasks either: refuse this time
-        await pilot.press("escape")
-        await pilot.press("q")
+        await press(pilot, "y")
+        await press(pilot, "n", "d")  # the next instruction has no tasks either: refuse this time
+        await press(pilot, "escape")
+        await press(pilot, "q")
     s = saved(corpus)
     assert s["toy/000"].status is Status.done and [a.type for a in s["toy/000"].tasks[0].arguments] == ["Theme", "Theme"]
     assert s["toy/001"].status is Status.todo
@@ -181,18 +181,18 @@ async def test_live_validation_and_done_with_errors_asks(corpus):
 async def test_undo_redo_across_instruction_switches(corpus):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("enter", "t")
+        await press(pilot, "enter", "t")
         await pick(pilot, "Placing")
-        await pilot.press("n", "t")  # next instruction
+        await press(pilot, "n", "t")  # next instruction
         await pick(pilot, "Motion")
-        await pilot.press("u")  # undo the Motion task (instruction 2)
-        await pilot.press("u")  # undo the Placing task: the view follows to instruction 1
+        await press(pilot, "u")  # undo the Motion task (instruction 2)
+        await press(pilot, "u")  # undo the Placing task: the view follows to instruction 1
         assert app.state.current == 0
-        await pilot.press("ctrl+r")  # redo Placing
-        await pilot.press("escape")  # back to the list; redo from there reopens the instruction it changes
-        await pilot.press("ctrl+r")
+        await press(pilot, "ctrl+r")  # redo Placing
+        await press(pilot, "escape")  # back to the list; redo from there reopens the instruction it changes
+        await press(pilot, "ctrl+r")
         assert isinstance(app.screen, InstructionScreen) and app.state.current == 1
-        await pilot.press("q")
+        await press(pilot, "q")
     s = saved(corpus)
     assert [t.type for t in s["toy/000"].tasks] == ["Placing"]
     assert [t.type for t in s["toy/001"].tasks] == ["Motion"]
@@ -204,22 +204,22 @@ async def test_filters_status_type_text_problem(corpus):
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
         st = app.state
-        await pilot.press("slash", *"status:done", "enter")
+        await press(pilot, "slash", *"status:done", "enter")
         assert [st.store.get(i).id for i in st.view] == ["toy/009"]
-        await pilot.press("slash", "ctrl+u", *"type:placing", "enter")
+        await press(pilot, "slash", "ctrl+u", *"type:placing", "enter")
         assert [st.store.get(i).id for i in st.view] == ["toy/009"]
-        await pilot.press("slash", "ctrl+u", *"kitchen", "enter")
+        await press(pilot, "slash", "ctrl+u", *"kitchen", "enter")
         assert [st.store.get(i).id for i in st.view] == ["toy/001"]
-        await pilot.press("escape")  # clear the filter
+        await press(pilot, "escape")  # clear the filter
         assert len(st.view) == 6
-        await pilot.press("enter", "t")
+        await press(pilot, "enter", "t")
         await pick(pilot, "Placing")  # toy/000 now has a task without arguments (TG301)
-        await pilot.press("escape", "slash", "ctrl+u", *"problem:TG301", "enter")
+        await press(pilot, "escape", "slash", "ctrl+u", *"problem:TG301", "enter")
         assert [st.store.get(i).id for i in st.view] == ["toy/000"]
         # opening and d/n walk the filtered queue
-        await pilot.press("enter", "n")
+        await press(pilot, "enter", "n")
         assert st.current == 0  # nothing after it in this view
-        await pilot.press("q")
+        await press(pilot, "q")
     assert [t.type for t in saved(corpus)["toy/000"].tasks] == ["Placing"]
 
 
@@ -228,13 +228,13 @@ async def test_typing_in_pickers_and_search_never_runs_commands(corpus):
     """Keys such as q, u and d are letters inside a picker or the search box, not commands."""
     app = app_for(corpus)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("slash", *"quid", "escape")
+        await press(pilot, "slash", *"quid", "escape")
         assert app.is_running and len(app.state.view) == 6
-        await pilot.press("enter", "t", *"qud")
+        await press(pilot, "enter", "t", *"qud")
         assert isinstance(app.screen, PickerScreen) and app.state.undo_stack == []
-        await pilot.press("escape")  # cancel: nothing changes
+        await press(pilot, "escape")  # cancel: nothing changes
         assert isinstance(app.screen, InstructionScreen)
-        await pilot.press("q")
+        await press(pilot, "q")
     assert saved(corpus)["toy/000"].tasks == ()
 
 
@@ -247,17 +247,17 @@ async def test_help_lists_every_key_and_keys_are_configurable(tmp_path):
     key_file.write_text('"instruction.task" = "T"\n"app.quit" = "Q"\n')
     app = app_for(corpus, keymap=load_keymap(key_file))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("question_mark")
+        await press(pilot, "question_mark")
         assert isinstance(app.screen, HelpScreen)
         table = app.screen.keys
         assert table["instruction.task"] == "T" and len(table) == len(ACTIONS)
-        await pilot.press("escape", "enter", "t")
+        await press(pilot, "escape", "enter", "t")
         assert isinstance(app.screen, InstructionScreen)  # t no longer marks a task
-        await pilot.press("T")
+        await press(pilot, "T")
         await pick(pilot, "Motion")
-        await pilot.press("q")
+        await press(pilot, "q")
         assert app.is_running  # q was rebound
-        await pilot.press("Q")
+        await press(pilot, "Q")
     assert [t.type for t in saved(corpus)["toy/000"].tasks] == ["Motion"]
 
 
@@ -266,7 +266,7 @@ async def test_journal_replayed_on_start_and_says_so(corpus):
     state = AnnotatorState.open(corpus, annotator="ann1")
     app = AnnotatorApp(state)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("enter", "t")
+        await press(pilot, "enter", "t")
         await pick(pilot, "Placing")
         # no save: the app stops as if the process died (the journal holds the edit)
     assert saved(corpus)["toy/000"].tasks == ()
@@ -276,7 +276,7 @@ async def test_journal_replayed_on_start_and_says_so(corpus):
     async with app2.run_test(size=SIZE, notifications=True) as pilot:
         await pilot.pause()
         assert any("recovered" in n.message for n in app2._notifications)
-        await pilot.press("q")
+        await press(pilot, "q")
     assert [t.type for t in saved(corpus)["toy/000"].tasks] == ["Placing"]
 
 
@@ -290,9 +290,9 @@ async def test_release_csv_saved_to_a_canonical_folder(tmp_path):
     out = tmp_path / "annotated"
     app = AnnotatorApp(AnnotatorState.open(tmp_path / "release", save_to=out, annotator="ann1"))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("enter", "down", "right", "right", "right", "right", "a")  # task 1, then "shelf"
+        await press(pilot, "enter", "down", "right", "right", "right", "right", "a")  # task 1, then "shelf"
         await pick(pilot, "Goal")
-        await pilot.press("q")
+        await press(pilot, "q")
     s = saved(out)
     assert set(s) == {"tage-release/train/0001", "tage-release/dev/0001"}
     args = s["tage-release/train/0001"].tasks[0].arguments
