@@ -121,6 +121,7 @@ class AnnotatorState:
     done_at_start: int = 0
     message: str = ""
 
+    _lock: int | None = None
     _listeners: list[Listener] = field(default_factory=list)
     _findings: dict[int, list[Finding]] = field(default_factory=dict)
 
@@ -130,6 +131,7 @@ class AnnotatorState:
     def open(cls, corpus: Path, *, save_to: Path | None = None, annotator: str | None = None, **kw) -> "AnnotatorState":
         """Open a corpus and replay its journal, if it has one that belongs to it."""
         store = CorpusStore.open(Path(corpus), Path(save_to) if save_to else None)
+        lock = _lock(store.target)
         journal = Journal(journal_path(store.target), store.target, store.fingerprint())
         replay = journal.read()
         state = cls(store=store, journal=journal, annotator=annotator or default_annotator(), replay=replay, **kw)
@@ -138,7 +140,12 @@ class AnnotatorState:
                 raise InputError(f"journal entry {e.seq} is for {e.id!r}, which is not instruction {e.index + 1} of the corpus",
                                  file=str(journal.path), fix="move the journal away if it belongs to another corpus")
             store.put(e.index, e.instruction)
-        journal.open_for_append(keep_existing=bool(replay.entries))
+        try:
+            journal.open_for_append(keep_existing=bool(replay.entries))
+        except OSError as e:
+            raise InputError(f"cannot write the journal: {e.strerror}", file=str(journal.path),
+                             fix="the annotator journals every change beside the corpus; make that folder writable") from None
+        state._lock = lock
         state.view = range(len(store))
         state.started = state.clock()
         state.done_at_start = state.done_count()
@@ -154,6 +161,9 @@ class AnnotatorState:
 
     def close(self) -> None:
         self.journal.close()
+        if self._lock is not None:
+            os.close(self._lock)  # releases the lock
+            self._lock = None
 
     # --- observing -------------------------------------------------------------------------------------
 
@@ -338,7 +348,15 @@ class AnnotatorState:
             raise LookupError("no instruction is open")
         return ins
 
+    def _has_tokens(self) -> bool:
+        if not self._require().tokens:
+            self.say("this instruction has no tokens to annotate")
+            return False
+        return True
+
     def add_task(self, type_: str) -> None:
+        if not self._has_tokens():
+            return
         new, path = edits.add_task(self._require(), self.selection, type_)
         self.apply(new, f"add task {type_} {self.selection}", path=path)
 
@@ -347,6 +365,8 @@ class AnnotatorState:
         ti = self.current_task
         if ti is None:
             self.say("choose a task first: mark one with t, or move to one with up/down")
+            return False
+        if not self._has_tokens():
             return False
         span = span or self.selection
         new, path = edits.add_argument(ins, ti, span, type_)
@@ -364,6 +384,8 @@ class AnnotatorState:
         return True
 
     def ground(self, label: str) -> None:
+        if not self._has_tokens():
+            return
         new = edits.ground(self._require(), self.vocabulary, self.selection, label)
         self.apply(new, f"ground {self.selection} as {label} ({self.vocabulary})", path=self.element_path)
 
@@ -469,6 +491,26 @@ class AnnotatorState:
         self.store.save()
         self.journal.rotate(self.store.fingerprint())
         self.say(f"saved {len(self.store)} instructions to {self.store.target}")
+
+
+def _lock(target: Path) -> int:
+    """Hold ``<corpus>.lock`` for the session: two annotators on one corpus would interleave one journal.
+    The kernel drops the lock when the process dies, even by SIGKILL."""
+    import fcntl
+
+    path = target.with_name(target.name + ".lock")
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise InputError(f"cannot create the lock file: {e.strerror}", file=str(path),
+                         fix="the annotator needs to write beside the corpus; make that folder writable") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise InputError("another annotator has this corpus open", file=str(target),
+                         fix="close the other `tage annotate`, or annotate a copy (merge them later)") from None
+    return fd
 
 
 def default_annotator() -> str:

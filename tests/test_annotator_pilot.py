@@ -269,6 +269,7 @@ async def test_journal_replayed_on_start_and_says_so(corpus):
         await press(pilot, "enter", "t")
         await pick(pilot, "Placing")
         # no save: the app stops as if the process died (the journal holds the edit)
+    state.close()
     assert saved(corpus)["toy/000"].tasks == ()
     state2 = AnnotatorState.open(corpus, annotator="ann1")
     assert "recovered 1 unsaved changes" in state2.message

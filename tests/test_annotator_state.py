@@ -329,3 +329,12 @@ def test_guidelines_cover_every_inventory_type():
     missing = [n for n in (*inv.task_types, *inv.argument_types, *inv.modifier_types) if guidelines.section(n) is None]
     assert missing == []
     assert "Placing" in guidelines.section("Placing") and "Theme" in guidelines.section("Placing")
+
+
+def test_one_annotator_per_corpus_at_a_time(tmp_path):
+    corpus = make_corpus(tmp_path / "c")
+    first = open_state(corpus)
+    with pytest.raises(InputError, match="another annotator"):
+        open_state(corpus)
+    first.close()
+    open_state(corpus).close()  # free again once the first one is closed
