@@ -50,6 +50,7 @@ ACTIONS: tuple[KeyAction, ...] = (
     KeyAction("instruction.reuse", "r", "reuse", "reuse an existing span as an argument (sharing, second type, coreference)", short="reuse"),
     KeyAction("instruction.modifier", "m", "modifier", "add the selection as a modifier of the current argument", short="modifier"),
     KeyAction("instruction.ground", "g", "ground", "ground the selection to a detector class", short="ground"),
+    KeyAction("instruction.grounding_mode", "ctrl+g", "grounding_mode", "grounding mode on/off: x then removes the grounding chunk under the cursor", short="grounding mode"),
     KeyAction("instruction.vocabulary", "v", "vocabulary", "switch grounding layer (vocabulary)", short="layer"),
     KeyAction("instruction.edit", "e", "edit", "change the type of the current element", short="retype"),
     KeyAction("instruction.boundaries", "b", "boundaries", "set the current element's span to the selection", short="span"),

@@ -113,6 +113,7 @@ class AnnotatorState:
     anchor: int | None = None
     element: int = -1  # index into edits.elements(instruction); -1 = none
     vocabulary: str = DEFAULT_VOCABULARY
+    grounding_mode: bool = False  # x works on the grounding chunk under the cursor, not the task tree
     # history
     undo_stack: list[Change] = field(default_factory=list)
     redo_stack: list[Change] = field(default_factory=list)
@@ -406,9 +407,14 @@ class AnnotatorState:
         self.apply(edits.respan(self._require(), path, span), f"set span to {span}", path=path)
         return True
 
+    def toggle_grounding_mode(self) -> None:
+        self.grounding_mode = not self.grounding_mode
+        self.say(f"grounding mode {'on' if self.grounding_mode else 'off'} ({self.vocabulary})")
+        self._notify("cursor")
+
     def delete(self) -> bool:
         ins = self._require()
-        path = self.element_path
+        path = None if self.grounding_mode else self.element_path
         if path is not None:
             parent = path[:-1] or None
             self.apply(edits.delete(ins, path), f"delete {'task argument modifier'.split()[len(path) - 1]}", path=parent)

@@ -139,6 +139,12 @@ async def test_grounding_mode_bio_and_layers(tmp_path):
         await press(pilot, "x")  # no element chosen: removes the chunk under the cursor (cup)
         await press(pilot, "g")
         await pick(pilot, "cup")
+        # with a tree element chosen, x deletes it; in grounding mode, x works on the chunk instead
+        await press(pilot, "down", "right", "right", "right", "right", "right", "ctrl+g", "x")  # token 8: "the table"
+        assert app.state.grounding_mode and len(app.state.instruction.tasks) == 2
+        await press(pilot, "shift+right", "g")
+        await pick(pilot, "table")  # and back
+        await press(pilot, "ctrl+g")
         await press(pilot, "v")  # the other layer: its vocabulary is unknown, grounding says so
         assert app.state.vocabulary == "other@1"
         await press(pilot, "q")

@@ -149,6 +149,9 @@ class InstructionScreen(Screen):
         choices = [Choice(c.name, ", ".join(c.lexicon)) for c in vocab.classes]
         self._pick(f"{vocab.key} class for {self._phrase()}", choices, self.state.ground, guidelines=False)
 
+    def action_grounding_mode(self) -> None:
+        self.state.toggle_grounding_mode()
+
     def action_vocabulary(self) -> None:
         self.state.cycle_vocabulary()
 

@@ -88,6 +88,8 @@ class TokenView(Static):
             out.append("\n")
             out.append_text(ground)
             out.append("\n")
+        if st.grounding_mode:
+            out.append("GROUNDING MODE ", "bold reverse magenta")
         out.append(f"grounding layer {st.vocabulary}", "dim")
         if len(st.vocabularies()) > 1:
             out.append(f" (of {len(st.vocabularies())}; v switches)", "dim")
