@@ -338,3 +338,26 @@ def test_one_annotator_per_corpus_at_a_time(tmp_path):
         open_state(corpus)
     first.close()
     open_state(corpus).close()  # free again once the first one is closed
+
+
+SHARED = Path(__file__).resolve().parents[1] / ".." / "shared"
+
+
+@pytest.mark.shared
+def test_opens_the_real_release_and_saves_it_canonically(tmp_path):
+    release = SHARED / "corpora" / "tage-release"
+    if not (release / "data" / "train.csv").exists():
+        pytest.skip("the tagE release is not in ../shared")
+    state = open_state(release, save_to=tmp_path / "out")
+    assert len(state.store) == 1942  # train 1,180 + dev 182 + test 580
+    counts = state.store.status_counts()
+    assert counts[Status.done] + counts[Status.needs_review] == 1942
+    state.open_instruction(0)
+    first = state.instruction
+    assert first.id == "tage-release/train/0001" and first.tasks
+    state.mark_done()
+    state.save()
+    state.close()
+    again = open_state(release, save_to=tmp_path / "out")  # continues from the saved folder
+    assert again.store.kind == "folder" and len(again.store) == 1942
+    assert again.store.get(0).annotator == "tester"
