@@ -314,11 +314,16 @@ class CorpusStore:
             keep = {} if base is None else base.model_dump(
                 include={"name", "version", "description", "license", "citation", "homepage"})
             keep.setdefault("name", target.name)
-            from tage_data.corpus import _inventory_hashes
-
             manifest = Manifest(**keep, files=files, vocabularies=sorted(vocabularies), inventories=_inventory_hashes())
             (tmp / MANIFEST).write_text(manifest.model_dump_json(indent=2) + "\n", encoding="utf-8")
         self.manifest = manifest
+
+
+def _inventory_hashes() -> dict[str, str]:
+    """The inventory files' hashes, as the foundation's ``write_corpus`` records them in a manifest."""
+    from tage_data.inventory import schemas_dir
+
+    return {p.name: sha256_file(p) for p in sorted((schemas_dir() / "inventory").glob("*.json"))}
 
 
 def _is_release(path: Path) -> bool:

@@ -11,7 +11,7 @@ from hypothesis import given, settings, strategies as st
 
 from tage_data.errors import InputError
 from tage_data.grounding import bio_problems
-from tage_data.model import Instruction, Span, Status, tokenize
+from tage_data.model import Instruction, Span, Status
 
 from _annotator_helpers import annotated, make_corpus, plain, saved
 from annotator import edits
