@@ -2,8 +2,9 @@
 
     python tests/annotator_kill_driver.py CORPUS KEYS.json [--reference OUT.jsonl]
 
-After each key it waits until the app has handled it (``pilot.press`` returning is not enough: under
-load it can return before a slow key, such as a big save, was processed), then prints ``ACK n``.
+After each key it waits until the app has handled it (every message queue in the app empty; Textual's
+``pilot.press`` returning is not enough: under load it can return before a slow key, such as a big save,
+was processed), then prints ``ACK n``.
 With ``--reference`` it also writes the corpus state after every key (one JSON line per key), which is
 what a killed run must recover to.
 """
@@ -16,6 +17,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _annotator_helpers import press, settle  # noqa: E402
 
 from annotator.app import AnnotatorApp  # noqa: E402
 from annotator.state import AnnotatorState  # noqa: E402
@@ -26,31 +30,17 @@ def snapshot(state: AnnotatorState) -> list[str]:
     return [ins.model_dump_json(exclude={"updated_at"}, exclude_defaults=True) for ins in state.store]
 
 
-async def settled(app, pilot) -> None:
-    """Wait until no message is queued anywhere in the app: every key sent so far has been handled.
-
-    Handlers run in this same event loop, so once every queue is empty (twice in a row, around a pause)
-    no key is still waiting or half-handled.
-    """
-    quiet = 0
-    while quiet < 2:
-        await pilot.pause()
-        nodes = [app, *(n for screen in app.screen_stack for n in screen.walk_children(with_self=True))]
-        quiet = quiet + 1 if all(n.message_queue_size == 0 for n in nodes) else 0
-
-
 async def main(corpus: Path, keys: list[str], reference: Path | None) -> None:
     state = AnnotatorState.open(corpus, annotator="killer")
     app = AnnotatorApp(state)
     out = open(reference, "w") if reference else None
     async with app.run_test(size=(100, 30)) as pilot:
-        await settled(app, pilot)
+        await settle(app)
         print("ACK 0", flush=True)
         if out:
             out.write(json.dumps(snapshot(state)) + "\n")
         for n, key in enumerate(keys, 1):
-            await pilot.press(key)
-            await settled(app, pilot)
+            await press(pilot, key)  # returns once every message queue in the app is empty
             if out:
                 out.write(json.dumps(snapshot(state)) + "\n")
             print(f"ACK {n}", flush=True)
