@@ -12,6 +12,7 @@ class ProblemsPanel(Static):
     def __init__(self, state: AnnotatorState, **kw):
         super().__init__(**kw)
         self.state = state
+        self._shown: str | None = None
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -22,7 +23,12 @@ class ProblemsPanel(Static):
 
     def _changed(self, what: str) -> None:
         if what in ("open", "edit"):
-            self.update(self.render_problems())
+            text = self.render_problems()
+            if text.plain == self._shown:
+                return
+            # repaint (with layout: long findings wrap) only when the findings changed
+            self.update(text)
+            self._shown = text.plain
 
     def render_problems(self) -> Text:
         st = self.state

@@ -29,6 +29,7 @@ class TaskTree(Static):
         super().__init__(**kw)
         self.state = state
         self._shown: tuple | None = None
+        self._lines = -1
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -45,7 +46,10 @@ class TaskTree(Static):
         if what == "cursor" and key == self._shown:
             return  # the token cursor moved: the tree is unchanged
         self._shown = key
-        self.update(self.render_tree(), layout=what != "cursor")
+        text = self.render_tree()
+        lines = text.plain.count("\n")
+        self.update(text, layout=lines != self._lines)  # a layout pass only when the height changes
+        self._lines = lines
 
     def render_tree(self) -> Text:
         st = self.state
