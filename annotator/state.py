@@ -134,18 +134,23 @@ class AnnotatorState:
         store = CorpusStore.open(Path(corpus), Path(save_to) if save_to else None)
         lock = _lock(store.target)
         journal = Journal(journal_path(store.target), store.target, store.fingerprint())
-        replay = journal.read()
-        state = cls(store=store, journal=journal, annotator=annotator or default_annotator(), replay=replay, **kw)
-        for e in replay.entries:
-            if not 0 <= e.index < len(store) or store.get(e.index).id != e.id:
-                raise InputError(f"journal entry {e.seq} is for {e.id!r}, which is not instruction {e.index + 1} of the corpus",
-                                 file=str(journal.path), fix="move the journal away if it belongs to another corpus")
-            store.put(e.index, e.instruction)
         try:
-            journal.open_for_append(keep_existing=bool(replay.entries))
-        except OSError as e:
-            raise InputError(f"cannot write the journal: {e.strerror}", file=str(journal.path),
-                             fix="the annotator journals every change beside the corpus; make that folder writable") from None
+            replay = journal.read()
+            state = cls(store=store, journal=journal, annotator=annotator or default_annotator(), replay=replay, **kw)
+            for e in replay.entries:
+                if not 0 <= e.index < len(store) or store.get(e.index).id != e.id:
+                    raise InputError(f"journal entry {e.seq} is for {e.id!r}, which is not instruction {e.index + 1} of the corpus",
+                                     file=str(journal.path), fix="move the journal away if it belongs to another corpus")
+                store.put(e.index, e.instruction)
+            try:
+                journal.open_for_append(keep_existing=bool(replay.entries))
+            except OSError as e:
+                raise InputError(f"cannot write the journal: {e.strerror}", file=str(journal.path),
+                                 fix="the annotator journals every change beside the corpus; make that folder writable") from None
+        except BaseException:
+            journal.close()
+            os.close(lock)
+            raise
         state._lock = lock
         state.view = range(len(store))
         state.started = state.clock()

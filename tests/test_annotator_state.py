@@ -361,3 +361,12 @@ def test_opens_the_real_release_and_saves_it_canonically(tmp_path):
     again = open_state(release, save_to=tmp_path / "out")  # continues from the saved folder
     assert again.store.kind == "folder" and len(again.store) == 1942
     assert again.store.get(0).annotator == "tester"
+
+
+def test_a_failed_open_releases_the_lock(tmp_path):
+    corpus = make_corpus(tmp_path / "c")
+    journal_path(corpus).write_text("this is not a journal\n")
+    with pytest.raises(InputError, match="not an annotator journal"):
+        open_state(corpus)
+    journal_path(corpus).unlink()
+    open_state(corpus).close()
