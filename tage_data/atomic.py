@@ -40,11 +40,34 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
         raise
 
 
+def _old(path: Path) -> Path:
+    return path.with_name(f".{path.name}.old")
+
+
+def recover_directory(path: str | os.PathLike) -> bool:
+    """Undo a swap that was killed between its two renames (``path`` gone, its previous version beside it).
+
+    Returns True when something was restored. Called before every swap and when a corpus is opened.
+    """
+    path = Path(path)
+    old = _old(path)
+    if not path.exists() and old.is_dir():
+        os.replace(old, path)
+        _fsync_dir(path.parent)
+        return True
+    return False
+
+
 @contextlib.contextmanager
 def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
-    """Build a directory in a temp folder beside ``path``, then swap it in; on failure ``path`` is untouched."""
+    """Build a directory in a temp folder beside ``path``, then swap it in; on failure ``path`` is untouched.
+
+    The swap is two renames (old aside, new in). A kill between them leaves the previous version at
+    ``.NAME.old``; :func:`recover_directory` puts it back, and every reader and writer calls it first.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    recover_directory(path)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     umask = os.umask(0)
     os.umask(umask)
@@ -56,7 +79,7 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
                 with open(f, "rb") as fh:
                     os.fsync(fh.fileno())
         if path.exists():
-            old = path.with_name(f".{path.name}.old")
+            old = _old(path)
             if old.exists():
                 shutil.rmtree(old)
             os.replace(path, old)

@@ -16,7 +16,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from . import __version__
-from .atomic import atomic_directory, atomic_write
+from .atomic import atomic_directory, atomic_write, recover_directory
 from .errors import InputError
 from .model import Instruction
 
@@ -78,6 +78,7 @@ def read_manifest(folder: Path) -> Manifest:
 def corpus_files(path: Path) -> list[Path]:
     """The JSON Lines files of a corpus folder (in manifest order) or the single file given."""
     path = Path(path)
+    recover_directory(path)
     if path.is_dir():
         if (path / MANIFEST).exists():
             return [path / f.path for f in read_manifest(path).files]

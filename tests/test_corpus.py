@@ -81,3 +81,12 @@ def test_streaming_keeps_line_numbers(tmp_path):
     write_jsonl(p, [Instruction(id=str(i), text="go", tokens=("go",)) for i in range(3)])
     p.write_text(p.read_text().replace("\n", "\n\n", 1))  # a blank line shifts the rest
     assert [r.line for r in iter_records(p)] == [1, 3, 4]
+
+
+def test_a_swap_killed_between_its_renames_is_recovered(tmp_path):
+    import os
+
+    write_corpus(tmp_path / "c", [Instruction(id="a", text="go", tokens=("go",))], name="t")
+    os.replace(tmp_path / "c", tmp_path / ".c.old")  # as if killed right after moving the old version aside
+    assert [i.id for i in read_instructions(tmp_path / "c")] == ["a"]
+    assert (tmp_path / "c" / "manifest.json").exists() and not (tmp_path / ".c.old").exists()
