@@ -1,0 +1,151 @@
+"""Compact per-instruction features: everything the splitter needs, and nothing else.
+
+The splitter never holds pydantic instructions. One streaming pass turns each instruction into
+
+* ``labels`` — the ids of the stratification labels it carries (``task:Placing``, ``tasks:multi``, …);
+* ``links`` — the keys that tie it to other instructions (its normalised text, its provenance group), each
+  stored as a 64-bit BLAKE2b digest (a collision could only merge two groups, never split one);
+* ``tokens`` — the ids of its normalised word types (a sorted tuple of ints), for the overlap measures;
+* ``kept`` — the split it must stay in (from ``--keep``), or ``-1``.
+
+So a million instructions cost a few tuples of small ints each, and the benchmark measures the splitter
+rather than the data model.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import unicodedata
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from ..model import Instruction
+
+#: Which stratification label families exist, and what they mean.
+LABEL_FAMILIES = {
+    "tasks": "task:<Type> for every task type the instruction contains (Picking and Placing count for both)",
+    "arity": "tasks:single / tasks:multi / tasks:none (how many tasks the instruction has)",
+    "arguments": "arg:<Type> for every argument type the instruction contains",
+    "corpus": "corpus:<name> from provenance.corpus",
+}
+DEFAULT_FAMILIES = ("tasks", "arity")
+
+#: Provenance.extra keys that name a leakage group, in the order they are tried. The first one present wins;
+#: without any, the provenance's original_id is the group (several instructions cut from one source example).
+GROUP_KEYS = ("group", "trial", "trial_id", "example_id", "example")
+
+_PUNCT = re.compile(r"[^\w]+", re.UNICODE)
+
+
+def normalise_token(token: str) -> str:
+    """Case-folded, accents kept, punctuation removed (``"Cup."`` → ``"cup"``; ``"--"`` → ``""``)."""
+    return _PUNCT.sub("", unicodedata.normalize("NFKC", token).casefold())
+
+
+def normalised_words(tokens: Iterable[str]) -> list[str]:
+    """The words of an instruction after normalisation, empties dropped (order kept)."""
+    return [w for w in map(normalise_token, tokens) if w]
+
+
+def group_of(ins: Instruction, group_keys: tuple[str, ...] = GROUP_KEYS) -> str | None:
+    """The leakage group of an instruction: ``corpus|key=value`` from provenance, or None (its own group)."""
+    prov = ins.provenance
+    if prov is None:
+        return None
+    for key in group_keys:
+        value = prov.extra.get(key)
+        if value is not None and value != "":
+            return f"{prov.corpus}|{key}={value}"
+    if prov.original_id:
+        return f"{prov.corpus}|original_id={prov.original_id}"
+    return None
+
+
+def link_digest(key: str) -> int:
+    """A stable 64-bit digest of a link key (Python's own ``hash`` changes from run to run)."""
+    return int.from_bytes(hashlib.blake2b(key.encode("utf-8"), digest_size=8).digest(), "little")
+
+
+@dataclass
+class Features:
+    """Parallel lists, one entry per instruction, in corpus order."""
+
+    labels: list[tuple[int, ...]] = field(default_factory=list)
+    links: list[tuple[int, ...]] = field(default_factory=list)
+    tokens: list[tuple[int, ...]] = field(default_factory=list)
+    kept: list[int] = field(default_factory=list)
+    label_names: list[str] = field(default_factory=list)
+    word_count: int = 0  # size of the word-id space
+
+    def __len__(self) -> int:
+        return len(self.labels)
+
+
+class FeatureBuilder:
+    """Interns labels and words while features are appended one instruction at a time."""
+
+    def __init__(self, families: Iterable[str] = DEFAULT_FAMILIES, group_keys: tuple[str, ...] = GROUP_KEYS,
+                 text_links: bool = True):
+        self.families = tuple(families)
+        unknown = [f for f in self.families if f not in LABEL_FAMILIES]
+        if unknown:
+            raise ValueError(f"unknown label families {unknown}")
+        self.group_keys = group_keys
+        self.text_links = text_links
+        self.features = Features()
+        self._label_ids: dict[str, int] = {}
+        self._word_ids: dict[str, int] = {}
+
+    def label_id(self, name: str) -> int:
+        i = self._label_ids.get(name)
+        if i is None:
+            i = self._label_ids[name] = len(self.features.label_names)
+            self.features.label_names.append(name)
+        return i
+
+    def word_ids(self, words: Iterable[str]) -> tuple[int, ...]:
+        ids = self._word_ids
+        out = set()
+        for w in words:
+            i = ids.get(w)
+            if i is None:
+                i = ids[w] = len(ids)
+            out.add(i)
+        return tuple(sorted(out))
+
+    def label_names_of(self, ins: Instruction) -> list[str]:
+        names: list[str] = []
+        if "tasks" in self.families:
+            names += sorted({f"task:{t.type}" for t in ins.tasks})
+        if "arity" in self.families:
+            n = len(ins.tasks)
+            names.append("tasks:none" if n == 0 else "tasks:single" if n == 1 else "tasks:multi")
+        if "arguments" in self.families:
+            names += sorted({f"arg:{a.type}" for t in ins.tasks for a in t.arguments})
+        if "corpus" in self.families and ins.provenance is not None:
+            names.append(f"corpus:{ins.provenance.corpus}")
+        return names
+
+    def add(self, ins: Instruction, kept: int = -1) -> None:
+        words = normalised_words(ins.tokens)
+        links = []
+        if self.text_links and words:
+            links.append("text|" + " ".join(words))
+        group = group_of(ins, self.group_keys)
+        if group is not None:
+            links.append("group|" + group)
+        self.add_compact(tuple(sorted(self.label_id(n) for n in self.label_names_of(ins))),
+                         tuple(map(link_digest, links)), self.word_ids(words), kept)
+
+    def add_compact(self, labels: tuple[int, ...], links: tuple[int, ...], tokens: tuple[int, ...],
+                    kept: int = -1) -> None:
+        f = self.features
+        f.labels.append(labels)
+        f.links.append(links)
+        f.tokens.append(tokens)
+        f.kept.append(kept)
+
+    def build(self) -> Features:
+        self.features.word_count = len(self._word_ids)
+        return self.features
