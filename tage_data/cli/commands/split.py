@@ -1,0 +1,74 @@
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .. import msg
+from ..app import app
+
+
+def _csv(value: str) -> tuple[str, ...]:
+    return tuple(p.strip() for p in value.split(",") if p.strip())
+
+
+@app.command()
+def split(
+    corpus: Annotated[Path, typer.Argument(help="Corpus folder or .jsonl file to split (its current splits are pooled).")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    ratios: Annotated[str, typer.Option(help="Ratios (0.6,0.1,0.3), counts (1180,182,580) or named (train=0.6,dev=0.1,test=0.3).")] = "0.6,0.1,0.3",
+    names: Annotated[str | None, typer.Option(help="Split names, comma-separated (default train,dev,test for three).")] = None,
+    seed: Annotated[int, typer.Option(help="Seed: the same corpus, options and seed give a byte-identical output.")] = 0,
+    stratify: Annotated[str, typer.Option(help="Label families to balance: tasks, arity, arguments, corpus.")] = "tasks,arity",
+    max_overlap: Annotated[list[str] | None, typer.Option("--max-overlap", help="Ceiling on a split's overlap with the others, e.g. test=0.6 (repeatable).")] = None,
+    measure: Annotated[str, typer.Option(help="Overlap measure the ceiling applies to: nn-jaccard or type-coverage.")] = "nn-jaccard",
+    keep: Annotated[Path | None, typer.Option(help="An existing split corpus: its instructions stay in their splits; only new ones are placed.")] = None,
+    group_key: Annotated[str | None, typer.Option(help="provenance.extra keys naming a leakage group, comma-separated, tried in order.")] = None,
+    text_groups: Annotated[bool, typer.Option(help="Keep instructions with the same normalised text in one split.")] = True,
+    name: Annotated[str | None, typer.Option(help="Name in the output manifest (default: the input's).")] = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print the report as JSON on stdout instead of tables.")] = False,
+    plot: Annotated[Path | None, typer.Option(help="Also draw the per-type distributions to this PNG file.")] = None,
+) -> None:
+    """Split a corpus into stratified, leak-free splits, with a report of how well the targets were met.
+
+    Exit 0 when every --max-overlap ceiling was met, 1 when one was missed (the corpus is still written), 2 on
+    unusable input or options."""
+    from ...splitting import GROUP_KEYS, SplitOptions, parse_ceilings, parse_split_spec, split_corpus
+    from ...splitting.overlap import CEILING_MEASURES
+
+    if measure not in CEILING_MEASURES:
+        msg.fail(f"unknown --measure {measure!r}", fix=f"use one of {', '.join(CEILING_MEASURES)}")
+    spec = parse_split_spec(ratios, names)
+    options = SplitOptions(spec=spec, seed=seed, families=_csv(stratify),
+                           group_keys=_csv(group_key) if group_key else GROUP_KEYS, text_links=text_groups,
+                           ceilings=parse_ceilings(max_overlap, spec.names), measure=measure, keep=keep, name=name)
+    report = split_corpus(corpus, output, options)
+    if plot is not None:
+        from ...splitting.report import plot as draw
+
+        draw(report, plot)
+    if json_out:
+        sys.stdout.write(json.dumps(report, indent=2, ensure_ascii=False) + "\n")
+    else:
+        from ...splitting.report import render
+
+        render(report, msg.console)
+    sizes = ", ".join(f"{s['split']} {s['instructions']}" for s in report["splits"])
+    msg.good(f"wrote {report['instructions']} instructions ({sizes}) to {output}")
+    kept = report["kept"]
+    if kept["requested"]:
+        msg.info(f"kept {kept['found']} instructions where they were"
+                 + (f"; {kept['missing_from_corpus']} kept ids are no longer in the corpus" if kept["missing_from_corpus"] else ""))
+    if report["leakage"]["straddling_kept_units"]:
+        msg.warn(f"{report['leakage']['straddling_kept_units']} groups already straddled splits in the kept corpus; "
+                 "they were left as they are")
+    missed = [c for c in report["overlap"]["ceilings"] if not c["met"]]
+    for c in missed:
+        msg.error(f"could not bring {c['measure']} of {c['split']} to {c['ceiling']:g}: reached {c['after']:.3f}, "
+                  f"missed by {c['missed_by']:.3f}")
+    if plot is not None:
+        msg.info(f"plot: {plot}")
+    raise typer.Exit(1 if missed else 0)
