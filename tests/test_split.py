@@ -145,27 +145,33 @@ def test_keep_never_moves_kept_instructions(old, extra, seed1, seed2, data):
         assert_no_straddling(grown, second.assignment)
 
 
-@settings(max_examples=50, deadline=None)
-@given(st.lists(st.frozensets(st.integers(0, 15), max_size=6), min_size=2, max_size=40), st.integers(0, 100))
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.frozensets(st.integers(0, 15), max_size=8), min_size=2, max_size=40), st.integers(0, 100))
 def test_nearest_neighbour_search_is_exact(sets, seed):
     tokens = [tuple(sorted(s)) for s in sets]
     rng = random.Random(seed)
     split_of = [rng.randrange(2) for _ in tokens]
-    index = NeighbourIndex(tokens, 16)
+    unit_of = [i // 2 for i in range(len(tokens))]
+    engines = [NeighbourIndex(tokens, 16, split_of, unit_of, engine="python")]
+    engines.append(NeighbourIndex(tokens, 16, split_of, unit_of, engine="numpy"))
 
     def jac(a, b):
         return len(set(a) & set(b)) / len(set(a) | set(b)) if a else 0.0
 
     for i, q in enumerate(tokens):
         brute = max((jac(q, t) for t, j in zip(tokens, split_of) if j != split_of[i]), default=0.0)
-        assert index.nearest(q, split_of, split_of[i]) == pytest.approx(brute)
+        brute_unit = max((jac(q, t) for c, (t, j) in enumerate(zip(tokens, split_of))
+                          if j != split_of[i] and unit_of[c] != unit_of[i]), default=0.0)
+        for index in engines:  # both engines give exactly the brute-force value
+            assert index.nearest(q, split_of[i]) == brute
+            assert index.nearest(q, split_of[i], unit_of[i]) == brute_unit
 
 
 def test_sampled_nn_jaccard_is_within_its_bound():
     rng = random.Random(7)
     tokens = [tuple(sorted(rng.sample(range(300), rng.randint(3, 9)))) for _ in range(6000)]
     split_of = [0 if i % 3 else 1 for i in range(len(tokens))]
-    index = NeighbourIndex(tokens, 300)
+    index = NeighbourIndex(tokens, 300, split_of)
     exact = measure_split(1, "test", tokens, split_of, 2, index, seed=0, exact_limit=10**9)
     sampled = measure_split(1, "test", tokens, split_of, 2, index, seed=0, exact_limit=500, sample=500)
     assert exact.nn_error == 0 and exact.nn_sampled == 2000

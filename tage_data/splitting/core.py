@@ -26,30 +26,56 @@ class SplitResult:
 
 def split_features(features: Features, names: tuple[str, ...], targets: tuple[int, ...], *, seed: int = 0,
                    ceilings: dict[str, float] | None = None, measure: str = "nn-jaccard",
-                   refine_swaps: int = 2000, nn_exact_limit: int = 20000, nn_sample: int = 2000) -> SplitResult:
+                   refine_swaps: int = 2000, nn_exact_limit: int = 5000, nn_sample: int = 1000,
+                   timings: dict[str, float] | None = None) -> SplitResult:
+    """Split compact features; ``timings``, when given, receives the seconds each stage took."""
     if measure not in CEILING_MEASURES:
         raise ValueError(f"unknown overlap measure {measure!r}")
+    clock = _Clock(timings)
     k = len(names)
     rng = random.Random(seed)
     units = build_units(features, k)
+    clock("units")
     placement = Placement(features, units, targets, rng)
     placement.stratify()
+    clock("stratify")
     placement.fix_sizes()
     swaps = placement.refine(max_swaps=refine_swaps)
     assignment = placement.assignment(features)
+    clock("sizes+refine")
 
-    index = NeighbourIndex(features.tokens, features.word_count) if k > 1 else None
+    index = NeighbourIndex(features.tokens, features.word_count, assignment, units.of_item) if k > 1 else None
+    clock("overlap index")
     repairs: list[RepairResult] = []
     for name, ceiling in (ceilings or {}).items():
         s = names.index(name)
         repairs.append(lower_overlap(placement, assignment, features.tokens, index, s, name, measure, ceiling,
                                      seed=seed, exact_limit=nn_exact_limit, sample=nn_sample))
-    overlaps = [measure_split(j, names[j], features.tokens, assignment, k, index, seed=seed,
-                              exact_limit=nn_exact_limit, sample=nn_sample).as_dict()
+    clock("overlap ceilings")
+    # a ceiling pass that moved nothing has already measured its split as it stands
+    known = {r.split: r.final for r in repairs} if not any(r.swaps for r in repairs) else {}
+    overlaps = [(known.get(names[j]) or measure_split(j, names[j], features.tokens, assignment, k, index,
+                                                       seed=seed, exact_limit=nn_exact_limit,
+                                                       sample=nn_sample)).as_dict()
                 for j in range(k)] if index is not None else []
+    clock("overlap measures")
     report = build_report(features, units, names, targets, assignment, seed=seed, refine_swaps=swaps,
                           overlaps=overlaps, repairs=[r.as_dict() for r in repairs], measure=measure)
+    clock("report")
     return SplitResult(assignment, report)
+
+
+class _Clock:
+    def __init__(self, timings: dict[str, float] | None):
+        import time
+
+        self.timings, self.now, self.last = timings, time.perf_counter, time.perf_counter()
+
+    def __call__(self, stage: str) -> None:
+        t = self.now()
+        if self.timings is not None:
+            self.timings[stage] = t - self.last
+        self.last = t
 
 
 def build_report(features: Features, units, names, targets, assignment, *, seed, refine_swaps, overlaps,

@@ -38,7 +38,8 @@ CEILING_MEASURES = ("nn-jaccard", "type-coverage")
 class OverlapValue:
     split: str
     nn_jaccard: float
-    nn_error: float  # ± bound at 95 % (0 when exact)
+    nn_error: float  # Hoeffding ± bound at 95 % (0 when exact)
+    nn_se: float  # standard error of the sampled mean (0 when exact)
     nn_sampled: int  # instructions the mean was taken over
     type_coverage: float
     token_coverage: float
@@ -51,7 +52,7 @@ class OverlapValue:
     def as_dict(self) -> dict:
         return {"split": self.split, "instructions": self.instructions,
                 "nn_jaccard": round(self.nn_jaccard, 6), "nn_jaccard_error_95": round(self.nn_error, 6),
-                "nn_jaccard_over": self.nn_sampled, "type_coverage": round(self.type_coverage, 6),
+                "nn_jaccard_se": round(self.nn_se, 6), "nn_jaccard_over": self.nn_sampled, "type_coverage": round(self.type_coverage, 6),
                 "token_coverage": round(self.token_coverage, 6)}
 
 
@@ -60,23 +61,74 @@ def hoeffding(m: int, delta: float = 0.05) -> float:
 
 
 class NeighbourIndex:
-    """Inverted index (word id → instructions) over all instructions; split filters are applied per query."""
+    """Inverted index (word id → instructions) over all instructions; split filters are applied per query.
 
-    def __init__(self, tokens: list[tuple[int, ...]], word_count: int):
+    Two interchangeable engines give identical numbers: a pure-Python search (rarest word first, with the
+    bounds above) and, when numpy is installed and the corpus is large, a vectorised one that counts every
+    instruction's shared words at once (``bincount`` over the query words' postings). The vectorised engine
+    is what keeps a million-instruction corpus fast when nearest neighbours are far apart, where the bounds
+    prune little.
+    """
+
+    VECTOR_MIN = 20000  # below this many instructions the Python search is as fast
+
+    def __init__(self, tokens: list[tuple[int, ...]], word_count: int, split_of: list[int],
+                 unit_of: list[int] | None = None, *, engine: str = "auto"):
+        self.tokens = tokens
+        self.split_of = split_of  # shared with the caller, who reports moves through moved()
+        self.unit_of = unit_of
+        self._np = None
+        if engine in ("auto", "numpy") and (engine == "numpy" or len(tokens) >= self.VECTOR_MIN):
+            try:
+                import numpy
+            except ImportError:  # numpy is optional: fall back to the Python engine
+                if engine == "numpy":
+                    raise
+            else:
+                self._np = numpy
+                self._build_vectors(word_count)
+                return
         postings: list[list[int]] = [[] for _ in range(word_count)]
         for i, words in enumerate(tokens):
             for w in words:
                 postings[w].append(i)
         self.postings = postings
-        self.tokens = tokens
 
-    def nearest(self, query: tuple[int, ...], split_of: list[int], skip_split: int,
-                unit_of: list[int] | None = None, skip_unit: int = -1) -> float:
+    def _build_vectors(self, word_count: int) -> None:
+        np = self._np
+        from itertools import chain
+
+        lengths = np.fromiter(map(len, self.tokens), dtype=np.int64, count=len(self.tokens))
+        words = np.fromiter(chain.from_iterable(self.tokens), dtype=np.int64, count=int(lengths.sum()))
+        items = np.repeat(np.arange(len(self.tokens), dtype=np.int64), lengths)
+        self._words = words  # every instruction's words, instruction after instruction (CSR)
+        self._indptr = np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64)
+        self._qmask = np.zeros(word_count, dtype=bool)
+        order = np.argsort(words, kind="stable")
+        self._post = items[order].astype(np.int32)
+        self._post_words = words[order].astype(np.int32)
+        self._start = np.zeros(word_count + 1, dtype=np.int64)
+        np.cumsum(np.bincount(words, minlength=word_count), out=self._start[1:])
+        self._word_count = word_count
+        self._rest: tuple | None = None  # (split, postings without it, their starts): queries come split by split
+        self._lengths = lengths
+        self._split = np.asarray(self.split_of, dtype=np.int64)
+        self._unit = np.asarray(self.unit_of, dtype=np.int64) if self.unit_of is not None else None
+
+    def moved(self, items: list[int], split: int) -> None:
+        """Tell the index that ``items`` now sit in ``split`` (the caller has updated ``split_of`` itself)."""
+        if self._np is not None:
+            self._split[items] = split
+            self._rest = None
+
+    def nearest(self, query: tuple[int, ...], skip_split: int, skip_unit: int = -1) -> float:
         """Highest Jaccard of ``query`` with an instruction outside ``skip_split`` (and outside ``skip_unit``)."""
         n = len(query)
         if n == 0:
             return 0.0
-        postings, tokens = self.postings, self.tokens
+        if self._np is not None:
+            return self._nearest_vector(query, skip_split, skip_unit)
+        postings, tokens, split_of, unit_of = self.postings, self.tokens, self.split_of, self.unit_of
         qs = set(query)
         seen: set[int] = set()
         best = 0.0
@@ -87,7 +139,7 @@ class NeighbourIndex:
                 if c in seen:
                     continue
                 seen.add(c)
-                if split_of[c] == skip_split or (unit_of is not None and unit_of[c] == skip_unit):
+                if split_of[c] == skip_split or (skip_unit >= 0 and unit_of[c] == skip_unit):
                     continue
                 m = len(tokens[c])
                 if (m if m < n else n) <= best * (m if m > n else n):
@@ -100,9 +152,89 @@ class NeighbourIndex:
                         return 1.0
         return best
 
+    def _nearest_vector(self, query, skip_split, skip_unit) -> float:
+        """The same search, vectorised, in two stages so that the commonest words are rarely scanned.
+
+        1. Exact Jaccard of the instructions sharing one of the query's two rarest words: a first best b.
+        2. Unseen instructions that share none of the query's k rarest words have Jaccard ≤ (n − k)/n, so
+           only the k = ⌈n(1 − b)⌉ rarest words need scanning. Their postings give each candidate's shared
+           count i over those words, hence a lower bound i/(n+m−i) and, allowing up to s = n − k more shared
+           words, an upper bound; only candidates whose upper bound reaches the best lower bound are scored
+           exactly (by reading their own words).
+        """
+        np = self._np
+        start, post = self._postings_without(skip_split)
+        q = sorted(query, key=lambda w: (start[w + 1] - start[w], w))
+        n = len(q)
+        qmask = self._qmask
+        qmask[list(q)] = True
+        try:
+            best = self._exact_best(self._candidates(q[:2], start, post)[0], n, skip_unit)
+            k = n if best <= 0 else max(2, math.ceil(n * (1 - best) - 1e-9))
+            if k <= 2:
+                return best
+            ids, inter = self._candidates(q[:k], start, post)
+            if skip_unit >= 0:
+                keep = self._unit[ids] != skip_unit
+                ids, inter = ids[keep], inter[keep]
+            if not len(ids):
+                return best
+            m = self._lengths[ids]
+            lower = inter / (n + m - inter)
+            best = max(best, float(lower.max()))
+            if k < n:
+                extra = np.minimum(n - k, m - inter)
+                upper = (inter + extra) / (n + m - inter - extra)
+                unsure = ids[(upper >= best) & (extra > 0)]
+                if len(unsure):
+                    best = max(best, self._exact_best(unsure, n, -1))
+            return best
+        finally:
+            qmask[list(q)] = False
+
+    def _postings_without(self, split: int):
+        """Postings restricted to instructions outside ``split`` (made once per split, dropped on moves)."""
+        if split < 0:
+            return self._start, self._post
+        if self._rest is None or self._rest[0] != split:
+            np = self._np
+            keep = self._split[self._post] != split
+            start = np.zeros(self._word_count + 1, dtype=np.int64)
+            np.cumsum(np.bincount(self._post_words[keep], minlength=self._word_count), out=start[1:])
+            self._rest = (split, start, self._post[keep])
+        return self._rest[1], self._rest[2]
+
+    def _candidates(self, words, start, post):
+        """Instructions holding any of ``words``, with how many of them each holds.
+
+        Each posting list is sorted, so a stable sort of their concatenation is a cheap k-way merge."""
+        np = self._np
+        merged = np.sort(np.concatenate([post[start[w]:start[w + 1]] for w in words]), kind="stable")
+        if not len(merged):
+            return merged, merged
+        edges = np.flatnonzero(np.diff(merged)) + 1
+        firsts = np.concatenate(([0], edges))
+        counts = np.diff(np.concatenate((firsts, [len(merged)])))
+        return merged[firsts], counts
+
+    def _exact_best(self, ids, n, skip_unit) -> float:
+        """Highest exact Jaccard between the query (in ``_qmask``) and the instructions ``ids``."""
+        np = self._np
+        if skip_unit >= 0:
+            ids = ids[self._unit[ids] != skip_unit]
+        if not len(ids):
+            return 0.0
+        lens = self._lengths[ids]
+        ends = np.cumsum(lens)
+        firsts = ends - lens
+        offsets = np.repeat(self._indptr[ids] - firsts, lens) + np.arange(int(ends[-1]))
+        hits = self._qmask[self._words[offsets]].astype(np.int64)
+        inter = np.add.reduceat(hits, firsts)
+        return float((inter / (n + lens - inter)).max())
+
 
 def measure_split(s: int, name: str, tokens: list[tuple[int, ...]], split_of: list[int], k: int,
-                  index: NeighbourIndex, *, seed: int, exact_limit: int = 20000, sample: int = 2000) -> OverlapValue:
+                  index: NeighbourIndex, *, seed: int, exact_limit: int = 5000, sample: int = 1000) -> OverlapValue:
     members = [i for i, j in enumerate(split_of) if j == s]
     vocab: list[set[int]] = [set() for _ in range(k)]
     for i, j in enumerate(split_of):
@@ -121,8 +253,12 @@ def measure_split(s: int, name: str, tokens: list[tuple[int, ...]], split_of: li
         err = hoeffding(len(queries))
     else:
         queries, err = members, 0.0
-    nn = (sum(index.nearest(tokens[i], split_of, s) for i in queries) / len(queries)) if queries else 0.0
-    return OverlapValue(name, nn, err, len(queries), type_cov, token_cov, len(members))
+    values = [index.nearest(tokens[i], s) for i in queries]
+    nn = sum(values) / len(values) if values else 0.0
+    se = 0.0
+    if err and len(values) > 1:
+        se = math.sqrt(sum((v - nn) ** 2 for v in values) / (len(values) - 1) / len(values))
+    return OverlapValue(name, nn, err, se, len(queries), type_cov, token_cov, len(members))
 
 
 @dataclass
@@ -134,6 +270,7 @@ class RepairResult:
     after: float
     swaps: int
     met: bool
+    final: OverlapValue | None = None
 
     @property
     def missed_by(self) -> float:
@@ -147,7 +284,7 @@ class RepairResult:
 
 def lower_overlap(placement, split_of: list[int], tokens: list[tuple[int, ...]], index: NeighbourIndex,
                   s: int, name: str, measure: str, ceiling: float, *, seed: int, pool: int = 4000,
-                  rounds: int = 12, exact_limit: int = 20000, sample: int = 2000) -> RepairResult:
+                  rounds: int = 12, exact_limit: int = 5000, sample: int = 1000) -> RepairResult:
     """Swap units between split ``s`` and the others until ``measure`` of ``s`` is at most ``ceiling``.
 
     Only units with the same signature (size and label counts) are swapped, so every split keeps its size and
@@ -160,13 +297,16 @@ def lower_overlap(placement, split_of: list[int], tokens: list[tuple[int, ...]],
     k = placement.k
 
     def current() -> float:
-        return measure_split(s, name, tokens, split_of, k, index, seed=seed, exact_limit=exact_limit,
-                             sample=sample).value(measure)
+        nonlocal last
+        last = measure_split(s, name, tokens, split_of, k, index, seed=seed, exact_limit=exact_limit,
+                             sample=sample)
+        return last.value(measure)
 
+    last: OverlapValue | None = None
     before = value = current()
     swaps = 0
     if value <= ceiling:
-        return RepairResult(name, measure, ceiling, before, value, 0, True)
+        return RepairResult(name, measure, ceiling, before, value, 0, True, last)
     rng = random.Random(f"{seed}|overlap|{name}")
     members: dict[int, list[int]] = {}
     for i, u in enumerate(units.of_item):
@@ -193,7 +333,7 @@ def lower_overlap(placement, split_of: list[int], tokens: list[tuple[int, ...]],
                     break
         chosen = pairs[:batch]
         for _, u, v in chosen:
-            _swap(placement, split_of, members, u, v)
+            _swap(placement, split_of, members, index, u, v)
         new = current()
         if new < value:
             value, swaps = new, swaps + len(chosen)
@@ -202,14 +342,15 @@ def lower_overlap(placement, split_of: list[int], tokens: list[tuple[int, ...]],
             batch = None
         else:
             for _, u, v in reversed(chosen):
-                _swap(placement, split_of, members, u, v)
+                _swap(placement, split_of, members, index, u, v)
             batch //= 2
             if batch == 0:
                 break
-    return RepairResult(name, measure, ceiling, before, value, swaps, value <= ceiling)
+    return RepairResult(name, measure, ceiling, before, value, swaps, value <= ceiling)  # final left unset
 
 
-def _swap(placement, split_of: list[int], members: dict[int, list[int]], u: int, v: int) -> None:
+def _swap(placement, split_of: list[int], members: dict[int, list[int]], index: NeighbourIndex,
+          u: int, v: int) -> None:
     ju, jv = placement.split_of[u], placement.split_of[v]
     placement.place(u, jv)
     placement.place(v, ju)
@@ -217,6 +358,8 @@ def _swap(placement, split_of: list[int], members: dict[int, list[int]], u: int,
         split_of[i] = jv
     for i in members[v]:
         split_of[i] = ju
+    index.moved(members[u], jv)
+    index.moved(members[v], ju)
 
 
 def _pairs(placement, inside, outside, members, split_of, tokens, index, s, measure):
@@ -225,9 +368,8 @@ def _pairs(placement, inside, outside, members, split_of, tokens, index, s, meas
     if measure == "nn-jaccard":
         # a unit of s contributes its instructions' nearest-neighbour similarity; a unit from elsewhere would
         # contribute about its similarity to the rest without itself
-        out_score = {u: sum(index.nearest(tokens[i], split_of, s) for i in members[u]) for u in inside}
-        in_score = {v: sum(index.nearest(tokens[i], split_of, s, units.of_item, v) for i in members[v])
-                    for v in outside}
+        out_score = {u: sum(index.nearest(tokens[i], s) for i in members[u]) for u in inside}
+        in_score = {v: sum(index.nearest(tokens[i], s, v) for i in members[v]) for v in outside}
     else:
         in_s: dict[int, int] = {}
         in_r: dict[int, int] = {}
