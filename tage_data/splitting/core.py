@@ -61,6 +61,8 @@ def split_features(features: Features, names: tuple[str, ...], targets: tuple[in
     clock("overlap measures")
     report = build_report(features, units, names, targets, assignment, seed=seed, refine_swaps=swaps,
                           overlaps=overlaps, repairs=[r.as_dict() for r in repairs], measure=measure)
+    report["overlap"]["nn_exact_up_to"] = nn_exact_limit
+    report["overlap"]["nn_sample"] = nn_sample
     clock("report")
     return SplitResult(assignment, report)
 
@@ -98,10 +100,10 @@ def build_report(features: Features, units, names, targets, assignment, *, seed,
         prevalence = n / total if total else 0.0
         per = []
         for j in range(k):
-            of_split = count[lab][j] / size[j] if size[j] else 0.0
+            of_split = round(count[lab][j] / size[j], 6) if size[j] else None  # an empty split has no shares
             of_label = count[lab][j] / n if n else 0.0
             per.append({"split": names[j], "count": count[lab][j],
-                        "share_of_split": round(of_split, 6), "target_share_of_split": round(prevalence, 6),
+                        "share_of_split": of_split, "target_share_of_split": round(prevalence, 6),
                         "share_of_label": round(of_label, 6), "target_share_of_label": round(ratio[j], 6)})
         labels.append({"label": features.label_names[lab], "instances": n, "splits": per})
 
@@ -113,6 +115,8 @@ def build_report(features: Features, units, names, targets, assignment, *, seed,
             for p in entry["splits"]:
                 for kind, actual, target in (("of_split", "share_of_split", "target_share_of_split"),
                                              ("of_label", "share_of_label", "target_share_of_label")):
+                    if p[actual] is None:
+                        continue
                     dev = abs(p[actual] - p[target])
                     if best[kind] is None or dev > best[kind]["deviation_pp"] / 100 + 1e-12:
                         best[kind] = {"label": entry["label"], "split": p["split"],

@@ -29,6 +29,8 @@ class SplitOptions:
     measure: str = "nn-jaccard"
     keep: Path | None = None
     name: str | None = None
+    nn_exact_limit: int = 5000  # splits up to this size get the exact nearest-neighbour mean
+    nn_sample: int = 1000  # larger ones a seeded sample of this many instructions
 
 
 def read_kept(path: Path, names: tuple[str, ...]) -> dict[str, str]:
@@ -80,7 +82,8 @@ def split_corpus(corpus: Path, out: Path, options: SplitOptions) -> dict:
 
     targets = options.spec.counts_for(len(features))
     result = split_features(features, names, targets, seed=options.seed, ceilings=options.ceilings,
-                            measure=options.measure)
+                            measure=options.measure, nn_exact_limit=options.nn_exact_limit,
+                            nn_sample=options.nn_sample)
     manifest = load_manifest_or_none(corpus)
     name = options.name or (manifest.name if manifest else corpus.stem)
     carried = {f: getattr(manifest, f) for f in ("description", "license", "citation", "homepage", "version")

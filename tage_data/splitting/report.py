@@ -9,8 +9,8 @@ from .core import MIN_SUPPORT
 from .overlap import MEASURES
 
 
-def _pct(x: float) -> str:
-    return f"{100 * x:.1f}"
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{100 * x:.1f}"
 
 
 def render(report: dict, console) -> None:
@@ -35,18 +35,19 @@ def render(report: dict, console) -> None:
 
     t = Table(title="% of each split's instructions carrying a label (target: % in the whole corpus)",
               title_justify="left")
-    for col in ("label", "n", "target", *names, "dev pp", "of-label pp"):
+    for col in ("label", "n", "target", *names, "gap pp", "label gap pp"):
         t.add_column(col, justify="left" if col == "label" else "right")
     for e in report["labels"]:
         target = e["splits"][0]["target_share_of_split"] if e["splits"] else 0.0
-        dev = max(abs(p["share_of_split"] - p["target_share_of_split"]) for p in e["splits"])
+        dev = max((abs(p["share_of_split"] - p["target_share_of_split"]) for p in e["splits"]
+                   if p["share_of_split"] is not None), default=0.0)
         dev_label = max(abs(p["share_of_label"] - p["target_share_of_label"]) for p in e["splits"])
         small = e["label"].startswith("task:") and e["instances"] < MIN_SUPPORT
         t.add_row(e["label"] + ("*" if small else ""), str(e["instances"]), _pct(target),
                   *(_pct(p["share_of_split"]) for p in e["splits"]), f"{100 * dev:.2f}", f"{100 * dev_label:.2f}")
     console.print(t)
-    console.print(f"[dim]* fewer than {MIN_SUPPORT} instances. dev pp: largest gap between a split's % and the "
-                  f"target. of-label pp: largest gap between the share of the label's instances a split got and "
+    console.print(f"[dim]* fewer than {MIN_SUPPORT} instances. gap pp: largest gap between a split's % and the "
+                  f"target. label gap pp: largest gap between the share of the label's instances a split got and "
                   f"that split's share of the corpus.[/]")
 
     for kind, what in (("of_split", "share of a split"), ("of_label", "share of a type's instances")):
@@ -82,7 +83,7 @@ def plot(report: dict, path: Path | str) -> None:
     fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(entries) + 2), 4.5), dpi=100)
     for j, n in enumerate(names):
         xs = [i + (j - (len(names) - 1) / 2) * width for i in range(len(entries))]
-        ax.bar(xs, [100 * e["splits"][j]["share_of_split"] for e in entries], width, label=n)
+        ax.bar(xs, [100 * (e["splits"][j]["share_of_split"] or 0.0) for e in entries], width, label=n)
     for i, e in enumerate(entries):
         target = 100 * e["splits"][0]["target_share_of_split"]
         ax.hlines(target, i - 0.45, i + 0.45, colors="black", linewidth=1)

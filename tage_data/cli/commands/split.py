@@ -28,6 +28,8 @@ def split(
     keep: Annotated[Path | None, typer.Option(help="An existing split corpus: its instructions stay in their splits; only new ones are placed.")] = None,
     group_key: Annotated[str | None, typer.Option(help="provenance.extra keys naming a leakage group, comma-separated, tried in order.")] = None,
     text_groups: Annotated[bool, typer.Option(help="Keep instructions with the same normalised text in one split.")] = True,
+    nn_exact_up_to: Annotated[int, typer.Option(help="Splits up to this many instructions get the exact nearest-neighbour Jaccard mean.")] = 5000,
+    nn_sample: Annotated[int, typer.Option(help="Larger splits: mean over a seeded sample of this many (Hoeffding bound reported).")] = 1000,
     name: Annotated[str | None, typer.Option(help="Name in the output manifest (default: the input's).")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print the report as JSON on stdout instead of tables.")] = False,
     plot: Annotated[Path | None, typer.Option(help="Also draw the per-type distributions to this PNG file.")] = None,
@@ -41,10 +43,14 @@ def split(
 
     if measure not in CEILING_MEASURES:
         msg.fail(f"unknown --measure {measure!r}", fix=f"use one of {', '.join(CEILING_MEASURES)}")
+    if nn_sample < 1 or nn_exact_up_to < 0:
+        msg.fail("--nn-sample must be at least 1 and --nn-exact-up-to at least 0",
+                 fix="e.g. --nn-sample 1000 --nn-exact-up-to 5000")
     spec = parse_split_spec(ratios, names)
     options = SplitOptions(spec=spec, seed=seed, families=_csv(stratify),
                            group_keys=_csv(group_key) if group_key else GROUP_KEYS, text_links=text_groups,
-                           ceilings=parse_ceilings(max_overlap, spec.names), measure=measure, keep=keep, name=name)
+                           ceilings=parse_ceilings(max_overlap, spec.names), measure=measure, keep=keep, name=name,
+                           nn_exact_limit=nn_exact_up_to, nn_sample=nn_sample)
     report = split_corpus(corpus, output, options)
     if plot is not None:
         from ...splitting.report import plot as draw
