@@ -123,8 +123,8 @@ def main() -> None:
     print(f"units {leak['units']:,} ({leak['units_of_several_instructions']:,} of several); straddling links "
           f"{leak['straddling_links']}; refine swaps {r['stratification']['refine_swaps']}")
     for o in r["overlap"]["splits"]:
-        print(f"  {o['split']}: nn-jaccard {o['nn_jaccard']:.3f} ± {o['nn_jaccard_error_95']:.3f} "
-              f"(over {o['nn_jaccard_over']:,}), type-coverage {o['type_coverage']:.3f}, "
+        print(f"  {o['split']}: nn-jaccard {o['nn_jaccard']:.3f} ± {o['nn_jaccard_error_95']:.3f} (Hoeffding 95 %; "
+              f"standard error {o['nn_jaccard_se']:.4f}; over {o['nn_jaccard_over']:,}), type-coverage {o['type_coverage']:.3f}, "
               f"token-coverage {o['token_coverage']:.3f}")
     for c in r["overlap"]["ceilings"]:
         print(f"ceiling {c['measure']} {c['split']} ≤ {c['ceiling']}: {'met' if c['met'] else 'MISSED'} "
