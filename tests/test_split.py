@@ -392,3 +392,39 @@ def test_release_with_the_papers_proportions(release_corpus, tmp_path):
     for i in written:
         texts[" ".join(normalised_words(i.tokens))].add(i.split)
     assert all(len(v) == 1 for v in texts.values())
+
+
+def test_a_new_instruction_bridging_two_kept_splits_moves_nothing_and_is_reported():
+    a = make(0, ["go", "left"], ["Motion"], trial=1)
+    b = make(1, ["turn", "right"], ["Rotation"], trial=2)
+    bridge = make(2, ["go", "left"], ["Motion"], trial=2)  # same text as a, same trial as b
+    others = [make(3 + i, [f"w{i}", "x"], ["Picking"]) for i in range(20)]
+    kept = {a.id: 0, b.id: 2}
+    _, r = assign([a, b, bridge, *others], "0.6,0.1,0.3", 0, kept=kept)
+    assert r.assignment[0] == 0 and r.assignment[1] == 2
+    assert r.assignment[2] == 0  # joins the split holding most of its unit's kept instructions (tie: first)
+    assert r.report["leakage"]["straddling_kept_units"] == 1
+
+
+@pytest.mark.parametrize("families", [("tasks", "arity", "arguments", "corpus"), ("corpus",)])
+def test_optional_label_families(families):
+    from tage_data.model import Argument
+
+    rng = random.Random(0)
+    instructions = []
+    for i in range(200):
+        args = (Argument(span=Span(start=1, end=1), type=rng.choice(["Theme", "Goal"])),)
+        task = Task(span=Span(start=0, end=0), type=rng.choice(TYPES), arguments=args)
+        instructions.append(Instruction(id=f"x/{i}", text=f"go w{i}", tokens=("go", f"w{i}"), tasks=(task,),
+                                        provenance=Provenance(corpus=rng.choice(["alfred", "huric"]))))
+    b = FeatureBuilder(families)
+    for ins in instructions:
+        b.add(ins)
+    f = b.build()
+    s = parse_split_spec("0.5,0.5")
+    r = split_features(f, s.names, s.counts_for(200), seed=1).report
+    labels = {e["label"] for e in r["labels"]}
+    assert {"corpus:alfred", "corpus:huric"} <= labels
+    assert ("arg:Theme" in labels) == ("arguments" in families)
+    assert ("task:Motion" in labels) == ("tasks" in families)
+    assert r["largest_deviation"]["all_labels"]["of_split"]["deviation_pp"] < 2.0
