@@ -365,6 +365,15 @@ def _swap(placement, split_of: list[int], members: dict[int, list[int]], index: 
 def _pairs(placement, inside, outside, members, split_of, tokens, index, s, measure):
     """(estimated gain, unit in s, unit elsewhere) for swappable pairs, best first."""
     units = placement.units
+    by_sig: dict[tuple, list[list[int]]] = {}
+    for u in inside:
+        by_sig.setdefault(units.signature(u), [[], []])[0].append(u)
+    for v in outside:
+        by_sig.setdefault(units.signature(v), [[], []])[1].append(v)
+    by_sig = {sig: sides for sig, sides in by_sig.items() if sides[0] and sides[1]}
+    # only units with a possible partner are worth scoring
+    inside = [u for sides in by_sig.values() for u in sides[0]]
+    outside = [v for sides in by_sig.values() for v in sides[1]]
     if measure == "nn-jaccard":
         # a unit of s contributes its instructions' nearest-neighbour similarity; a unit from elsewhere would
         # contribute about its similarity to the rest without itself
@@ -404,15 +413,8 @@ def _pairs(placement, inside, outside, members, split_of, tokens, index, s, meas
         in_words = {v: words(v) for v in outside}
         out_score = {u: base - coverage_after(out_words[u], {}) for u in inside}
         in_score = {v: coverage_after({}, in_words[v]) - base for v in outside}
-    by_sig: dict[tuple, list[list[int]]] = {}
-    for u in inside:
-        by_sig.setdefault(units.signature(u), [[], []])[0].append(u)
-    for v in outside:
-        by_sig.setdefault(units.signature(v), [[], []])[1].append(v)
     pairs = []
     for ins, outs in by_sig.values():
-        if not ins or not outs:
-            continue
         ins.sort(key=lambda u: (-out_score[u], u))
         outs.sort(key=lambda v: (in_score[v], v))
         for u, v in zip(ins, outs):
