@@ -2,6 +2,7 @@
 
     PYTHONPATH=$PWD python benchmarks/bench_split.py [--n 1000000] [--ceiling 0.6] [--measure nn-jaccard]
     PYTHONPATH=$PWD python benchmarks/bench_split.py --pipeline 100000   # end to end on JSON Lines files
+    PYTHONPATH=$PWD python benchmarks/bench_split.py --alfred            # real text: 198k ALFRED sentences
 
 What is measured: ``split_features`` — leakage units, iterative stratification, exact sizes, refinement, the
 overlap measures of every split and the ``--max-overlap`` pass — on features generated directly (label ids, link
@@ -129,6 +130,61 @@ def pipeline(n: int, seed: int) -> None:
           f"{d['of_split']['deviation_pp']:.3f} / {d['of_label']['deviation_pp']:.3f} pp")
 
 
+def alfred(ceiling: float, seed: int) -> None:
+    """Real text: every ALFRED sentence (task_desc and high_descs of all 25,728 annotations, ../shared), each
+    trial one leakage group, ALFRED's task_type as the label to balance. Features built straight from the
+    JSON (no pydantic); skipped when ../shared is absent."""
+    import json
+
+    path = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpora" / "alfred" / "annotations.jsonl"
+    if not path.exists():
+        print(f"skipped: {path} is absent")
+        return
+    from tage_data.splitting.features import normalised_words
+
+    t0 = time.perf_counter()
+    b = FeatureBuilder()
+    with open(path, encoding="utf-8") as fh:
+        for line in fh:
+            trial = json.loads(line)
+            labels = (b.label_id(f"alfred:{trial['task_type'] or 'unknown (test split)'}"),)
+            group = link_digest(f"group|alfred|trial={trial['trial']}")
+            for ann in trial["anns"]:
+                for text in [ann["task_desc"], *ann["high_descs"]]:
+                    words = normalised_words(text.split())
+                    links = (link_digest("text|" + " ".join(words)), group) if words else (group,)
+                    b.add_compact(labels, links, b.word_ids(words))
+    features = b.build()
+    t1, c1 = time.perf_counter(), time.process_time()
+    spec = parse_split_spec("0.6,0.1,0.3")
+    timings: dict[str, float] = {}
+    r = split_features(features, spec.names, spec.counts_for(len(features)), seed=seed,
+                       ceilings={"test": ceiling}, timings=timings).report
+    t2, c2 = time.perf_counter(), time.process_time()
+    print(f"ALFRED: {len(features):,} sentences, {features.word_count:,} word types, read in {t1 - t0:.1f} s; "
+          f"split in {t2 - t1:.1f} s wall, {c2 - c1:.1f} s CPU; peak RSS {peak_rss_mib():,.0f} MiB")
+    print("stages:", ", ".join(f"{stage} {sec:.1f} s" for stage, sec in timings.items()))
+    _print_report(r)
+
+
+def _print_report(r: dict) -> None:
+    print("sizes:", ", ".join(f"{s['split']} {s['instructions']:,} (target {s['target']:,})" for s in r["splits"]))
+    for kind in ("of_split", "of_label"):
+        d = r["largest_deviation"]["all_labels"][kind]
+        print(f"largest label deviation ({kind.replace('_', ' ')}): {d['deviation_pp']:.3f} pp "
+              f"({d['label']} in {d['split']})")
+    leak = r["leakage"]
+    print(f"units {leak['units']:,} ({leak['units_of_several_instructions']:,} of several); straddling links "
+          f"{leak['straddling_links']}")
+    for o in r["overlap"]["splits"]:
+        print(f"  {o['split']}: nn-jaccard {o['nn_jaccard']:.3f} ± {o['nn_jaccard_error_95']:.3f} (standard error "
+              f"{o['nn_jaccard_se']:.4f}, over {o['nn_jaccard_over']:,}), type-coverage {o['type_coverage']:.3f}, "
+              f"token-coverage {o['token_coverage']:.3f}")
+    for c in r["overlap"]["ceilings"]:
+        print(f"ceiling {c['measure']} {c['split']} ≤ {c['ceiling']}: {'met' if c['met'] else 'MISSED'} "
+              f"({c['before']:.3f} → {c['after']:.3f}, {c['swaps']} swaps)")
+
+
 def peak_rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # Linux reports KiB
 
@@ -140,7 +196,11 @@ def main() -> None:
     ap.add_argument("--ceiling", type=float, default=0.6)
     ap.add_argument("--measure", default="nn-jaccard")
     ap.add_argument("--pipeline", type=int, metavar="N", help="instead: end to end on a corpus of N instructions")
+    ap.add_argument("--alfred", action="store_true", help="instead: every ALFRED sentence from ../shared")
     args = ap.parse_args()
+    if args.alfred:
+        alfred(args.ceiling, args.seed)
+        return
     if args.pipeline:
         pipeline(args.pipeline, args.seed)
         return
