@@ -130,7 +130,7 @@ def pipeline(n: int, seed: int) -> None:
           f"{d['of_split']['deviation_pp']:.3f} / {d['of_label']['deviation_pp']:.3f} pp")
 
 
-def alfred(ceiling: float, seed: int) -> None:
+def alfred(ceiling: float, seed: int, text_min_words: int) -> None:
     """Real text: every ALFRED sentence (task_desc and high_descs of all 25,728 annotations, ../shared), each
     trial one leakage group, ALFRED's task_type as the label to balance. Features built straight from the
     JSON (no pydantic); skipped when ../shared is absent."""
@@ -152,8 +152,9 @@ def alfred(ceiling: float, seed: int) -> None:
             for ann in trial["anns"]:
                 for text in [ann["task_desc"], *ann["high_descs"]]:
                     words = normalised_words(text.split())
-                    links = (link_digest("text|" + " ".join(words)), group) if words else (group,)
-                    b.add_compact(labels, links, b.word_ids(words))
+                    text = link_digest("text|" + " ".join(words)) if words else 0
+                    links = (text, group) if len(words) >= max(text_min_words, 1) else (group,)
+                    b.add_compact(labels, links, b.word_ids(words), text=text)
     features = b.build()
     t1, c1 = time.perf_counter(), time.process_time()
     spec = parse_split_spec("0.6,0.1,0.3")
@@ -174,8 +175,9 @@ def _print_report(r: dict) -> None:
         print(f"largest label deviation ({kind.replace('_', ' ')}): {d['deviation_pp']:.3f} pp "
               f"({d['label']} in {d['split']})")
     leak = r["leakage"]
-    print(f"units {leak['units']:,} ({leak['units_of_several_instructions']:,} of several); straddling links "
-          f"{leak['straddling_links']}")
+    print(f"units {leak['units']:,} ({leak['units_of_several_instructions']:,} of several, largest "
+          f"{leak['largest_unit']:,}); straddling links {leak['straddling_links']}; identical texts in several "
+          f"splits {leak['identical_texts_in_several_splits']:,}")
     for o in r["overlap"]["splits"]:
         print(f"  {o['split']}: nn-jaccard {o['nn_jaccard']:.3f} ± {o['nn_jaccard_error_95']:.3f} (standard error "
               f"{o['nn_jaccard_se']:.4f}, over {o['nn_jaccard_over']:,}), type-coverage {o['type_coverage']:.3f}, "
@@ -197,9 +199,10 @@ def main() -> None:
     ap.add_argument("--measure", default="nn-jaccard")
     ap.add_argument("--pipeline", type=int, metavar="N", help="instead: end to end on a corpus of N instructions")
     ap.add_argument("--alfred", action="store_true", help="instead: every ALFRED sentence from ../shared")
+    ap.add_argument("--text-min-words", type=int, default=1, help="with --alfred: as tage split --text-min-words")
     args = ap.parse_args()
     if args.alfred:
-        alfred(args.ceiling, args.seed)
+        alfred(args.ceiling, args.seed, args.text_min_words)
         return
     if args.pipeline:
         pipeline(args.pipeline, args.seed)

@@ -127,6 +127,7 @@ def build_report(features: Features, units, names, targets, assignment, *, seed,
     is_task = lambda e: e["label"].startswith("task:")  # noqa: E731
     straddling = _straddling_links(features, assignment)
     multi_units = sum(1 for s in units.size if s > 1)
+    largest_unit = max(units.size, default=0)
     return {
         "seed": seed,
         "instructions": total,
@@ -142,10 +143,25 @@ def build_report(features: Features, units, names, targets, assignment, *, seed,
         },
         "leakage": {"units": len(units), "units_of_several_instructions": multi_units,
                     "instructions_in_such_units": sum(s for s in units.size if s > 1),
-                    "straddling_links": straddling, "straddling_kept_units": units.straddling_kept},
+                    "largest_unit": largest_unit,
+                    "largest_unit_share": round(largest_unit / total, 6) if total else 0.0,
+                    "straddling_links": straddling, "straddling_kept_units": units.straddling_kept,
+                    "identical_texts_in_several_splits": _straddling_texts(features, assignment)},
         "stratification": {"refine_swaps": refine_swaps},
         "overlap": {"measure": measure, "splits": overlaps, "ceilings": repairs},
     }
+
+
+def _straddling_texts(features: Features, assignment: list[int]) -> int:
+    """Normalised texts found in more than one split (0 unless text links were switched off or shortened)."""
+    where: dict[int, int] = {}
+    bad: set[int] = set()
+    for text, j in zip(features.texts, assignment):
+        if text:
+            first = where.setdefault(text, j)
+            if first != j:
+                bad.add(text)
+    return len(bad)
 
 
 def _straddling_links(features: Features, assignment: list[int]) -> int:

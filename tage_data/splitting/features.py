@@ -75,6 +75,7 @@ class Features:
     links: list[tuple[int, ...]] = field(default_factory=list)
     tokens: list[tuple[int, ...]] = field(default_factory=list)
     kept: list[int] = field(default_factory=list)
+    texts: list[int] = field(default_factory=list)
     label_names: list[str] = field(default_factory=list)
     word_count: int = 0  # size of the word-id space
 
@@ -86,13 +87,14 @@ class FeatureBuilder:
     """Interns labels and words while features are appended one instruction at a time."""
 
     def __init__(self, families: Iterable[str] = DEFAULT_FAMILIES, group_keys: tuple[str, ...] = GROUP_KEYS,
-                 text_links: bool = True):
+                 text_links: bool = True, text_min_words: int = 1):
         self.families = tuple(families)
         unknown = [f for f in self.families if f not in LABEL_FAMILIES]
         if unknown:
             raise ValueError(f"unknown label families {unknown}")
         self.group_keys = group_keys
         self.text_links = text_links
+        self.text_min_words = text_min_words  # shorter identical texts ("turn left") do not tie groups together
         self.features = Features()
         self._label_ids: dict[str, int] = {}
         self._word_ids: dict[str, int] = {}
@@ -130,17 +132,21 @@ class FeatureBuilder:
     def add(self, ins: Instruction, kept: int = -1) -> None:
         words = normalised_words(ins.tokens)
         links = []
-        if self.text_links and words:
+        text = link_digest("text|" + " ".join(words)) if words else 0
+        if self.text_links and words and len(words) >= self.text_min_words:
             links.append("text|" + " ".join(words))
         group = group_of(ins, self.group_keys)
         if group is not None:
             links.append("group|" + group)
         self.add_compact(tuple(sorted(self.label_id(n) for n in self.label_names_of(ins))),
-                         tuple(map(link_digest, links)), self.word_ids(words), kept)
+                         tuple(map(link_digest, links)), self.word_ids(words), kept, text)
 
     def add_compact(self, labels: tuple[int, ...], links: tuple[int, ...], tokens: tuple[int, ...],
-                    kept: int = -1) -> None:
+                    kept: int = -1, text: int = 0) -> None:
+        """``text``: digest of the normalised text (0 for none), kept so the report can count identical texts
+        in several splits even when they are not linked."""
         f = self.features
+        f.texts.append(text)
         f.labels.append(labels)
         f.links.append(links)
         f.tokens.append(tokens)

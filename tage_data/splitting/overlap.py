@@ -283,7 +283,7 @@ class RepairResult:
 
 
 def lower_overlap(placement, split_of: list[int], tokens: list[tuple[int, ...]], index: NeighbourIndex,
-                  s: int, name: str, measure: str, ceiling: float, *, seed: int, pool: int = 4000,
+                  s: int, name: str, measure: str, ceiling: float, *, seed: int, pool: int = 1500,
                   rounds: int = 12, exact_limit: int = 5000, sample: int = 1000) -> RepairResult:
     """Swap units between split ``s`` and the others until ``measure`` of ``s`` is at most ``ceiling``.
 

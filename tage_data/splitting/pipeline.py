@@ -25,6 +25,7 @@ class SplitOptions:
     families: tuple[str, ...] = DEFAULT_FAMILIES
     group_keys: tuple[str, ...] = GROUP_KEYS
     text_links: bool = True
+    text_min_words: int = 1
     ceilings: dict[str, float] = field(default_factory=dict)
     measure: str = "nn-jaccard"
     keep: Path | None = None
@@ -63,7 +64,7 @@ def split_corpus(corpus: Path, out: Path, options: SplitOptions) -> dict:
     kept_split = read_kept(options.keep, names) if options.keep else {}
     split_index = {n: j for j, n in enumerate(names)}
 
-    builder = FeatureBuilder(options.families, options.group_keys, options.text_links)
+    builder = FeatureBuilder(options.families, options.group_keys, options.text_links, options.text_min_words)
     seen: set[str] = set()
     kept_found = 0
     for rec in iter_records(corpus):
@@ -99,6 +100,7 @@ def split_corpus(corpus: Path, out: Path, options: SplitOptions) -> dict:
         "families": list(options.families),
         "group_keys": list(options.group_keys),
         "text_links": options.text_links,
+        "text_min_words": options.text_min_words,
         "kept": {"path": str(options.keep) if options.keep else None, "requested": len(kept_split),
                  "found": kept_found, "missing_from_corpus": len(kept_split) - kept_found},
         **result.report,

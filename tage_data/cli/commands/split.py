@@ -28,6 +28,7 @@ def split(
     keep: Annotated[Path | None, typer.Option(help="An existing split corpus: its instructions stay in their splits; only new ones are placed.")] = None,
     group_key: Annotated[str | None, typer.Option(help="provenance.extra keys naming a leakage group, comma-separated, tried in order.")] = None,
     text_groups: Annotated[bool, typer.Option(help="Keep instructions with the same normalised text in one split.")] = True,
+    text_min_words: Annotated[int, typer.Option(help="Only identical texts of at least this many words tie their instructions (and groups) together.")] = 1,
     nn_exact_up_to: Annotated[int, typer.Option(help="Splits up to this many instructions get the exact nearest-neighbour Jaccard mean.")] = 5000,
     nn_sample: Annotated[int, typer.Option(help="Larger splits: mean over a seeded sample of this many (Hoeffding bound reported).")] = 1000,
     name: Annotated[str | None, typer.Option(help="Name in the output manifest (default: the input's).")] = None,
@@ -49,6 +50,7 @@ def split(
     spec = parse_split_spec(ratios, names)
     options = SplitOptions(spec=spec, seed=seed, families=_csv(stratify),
                            group_keys=_csv(group_key) if group_key else GROUP_KEYS, text_links=text_groups,
+                           text_min_words=text_min_words,
                            ceilings=parse_ceilings(max_overlap, spec.names), measure=measure, keep=keep, name=name,
                            nn_exact_limit=nn_exact_up_to, nn_sample=nn_sample)
     report = split_corpus(corpus, output, options)
@@ -71,6 +73,17 @@ def split(
     if report["leakage"]["straddling_kept_units"]:
         msg.warn(f"{report['leakage']['straddling_kept_units']} groups already straddled splits in the kept corpus; "
                  "they were left as they are")
+    leak = report["leakage"]
+    off = [s for s in report["splits"] if s["instructions"] != s["target"]]
+    if off:
+        msg.warn("sizes missed: " + ", ".join(f"{s['split']} {s['instructions']} for {s['target']}" for s in off)
+                 + f"; the largest unit of instructions that must stay together holds {leak['largest_unit']} "
+                 f"({100 * leak['largest_unit_share']:.1f} %)")
+        msg.info("identical short texts can chain whole groups together: try --text-min-words 4, "
+                 "or --no-text-groups (identical texts across splits are then counted in the report)")
+    if leak["identical_texts_in_several_splits"]:
+        msg.warn(f"{leak['identical_texts_in_several_splits']} normalised texts occur in more than one split "
+                 "(text links were shortened or switched off)")
     missed = [c for c in report["overlap"]["ceilings"] if not c["met"]]
     for c in missed:
         msg.error(f"could not bring {c['measure']} of {c['split']} to {c['ceiling']:g}: reached {c['after']:.3f}, "
