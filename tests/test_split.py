@@ -427,3 +427,23 @@ def test_optional_label_families(families):
     assert ("arg:Theme" in labels) == ("arguments" in families)
     assert ("task:Motion" in labels) == ("tasks" in families)
     assert r["largest_deviation"]["all_labels"]["of_split"]["deviation_pp"] < 2.0
+
+
+def test_cli_warns_when_a_chain_of_groups_makes_sizes_impossible(tmp_path, capsys, monkeypatch):
+    # every instruction shares a text with the next one's trial: a single chain, one unit of 40
+    chain = [make(i, ["go", "to", f"room{i // 2}"], ["Motion"], trial=(i + 1) // 2) for i in range(40)]
+    rest = [make(100 + i, [f"w{i}"], ["Picking"]) for i in range(10)]
+    write_corpus(tmp_path / "c", chain + rest, name="chain")
+    code, out, err = run_tage(capsys, monkeypatch, "split", tmp_path / "c", "--ratios", "0.5,0.5", "-o",
+                              tmp_path / "o", "--json")
+    assert code == 0
+    report = json.loads(out)
+    assert report["leakage"]["largest_unit"] == 40
+    assert "sizes missed" in err and "--text-min-words" in err
+    code, out, err = run_tage(capsys, monkeypatch, "split", tmp_path / "c", "--ratios", "0.5,0.5", "-o",
+                              tmp_path / "o2", "--json", "--no-text-groups")
+    report = json.loads(out)
+    assert report["leakage"]["largest_unit"] == 2 and [s["instructions"] for s in report["splits"]] == [25, 25]
+    assert report["leakage"]["identical_texts_in_several_splits"] == \
+        sum(1 for k in range(20) if len({s.split for s in read_instructions(tmp_path / "o2")
+                                         if s.text == f"go to room{k}"}) > 1)
