@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import random
 import sys
@@ -152,7 +153,8 @@ def test_nearest_neighbour_search_is_exact(sets, seed):
     split_of = [rng.randrange(2) for _ in tokens]
     unit_of = [i // 2 for i in range(len(tokens))]
     engines = [NeighbourIndex(tokens, 16, split_of, unit_of, engine="python")]
-    engines.append(NeighbourIndex(tokens, 16, split_of, unit_of, engine="numpy"))
+    if importlib.util.find_spec("numpy") is not None:  # the vectorised engine is optional
+        engines.append(NeighbourIndex(tokens, 16, split_of, unit_of, engine="numpy"))
 
     def jac(a, b):
         return len(set(a) & set(b)) / len(set(a) | set(b)) if a else 0.0
