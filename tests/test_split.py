@@ -449,3 +449,21 @@ def test_cli_warns_when_a_chain_of_groups_makes_sizes_impossible(tmp_path, capsy
     assert report["leakage"]["identical_texts_in_several_splits"] == \
         sum(1 for k in range(20) if len({s.split for s in read_instructions(tmp_path / "o2")
                                          if s.text == f"go to room{k}"}) > 1)
+
+
+def test_output_does_not_depend_on_python_hash_seed(small_corpus, tmp_path):
+    """Byte-identical output across processes with different string hashing (no set or hash order leaks in)."""
+    import os
+    import subprocess
+
+    path, _ = small_corpus
+    trees = []
+    for hash_seed in ("1", "2"):
+        out = tmp_path / f"h{hash_seed}"
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed, "PYTHONPATH": str(REPO)}
+        subprocess.run([sys.executable, "-m", "tage_data.cli", "split", str(path), "-o", str(out), "--seed", "4",
+                        "--stratify", "tasks,arity,corpus", "--max-overlap", "test=0.5"],
+                       env=env, check=False, capture_output=True, timeout=120)
+        assert (out / "manifest.json").exists()
+        trees.append(tree_bytes(out))
+    assert trees[0] == trees[1]
