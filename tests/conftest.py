@@ -38,6 +38,12 @@ class CliResult:
     def __init__(self, code: int, out: str, err: str):
         self.code, self.out, self.err = code, out, err
 
+    def __iter__(self):  # code, out, err = tage(...)
+        return iter((self.code, self.out, self.err))
+
+    def __getitem__(self, i: int):
+        return (self.code, self.out, self.err)[i]
+
 
 @pytest.fixture
 def tage(capsys, monkeypatch):

@@ -82,20 +82,6 @@ def assert_no_straddling(instructions, splits) -> None:
     assert not bad, f"straddling: {bad}"
 
 
-def run_tage(capsys, monkeypatch, *args):
-    from tage_data.cli import main
-
-    monkeypatch.setattr(sys, "argv", ["tage", *map(str, args)])
-    capsys.readouterr()
-    code = 0
-    try:
-        main()
-    except SystemExit as e:
-        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 # -- properties ----------------------------------------------------------------------------------------------
 
 @settings(max_examples=60, deadline=None)
@@ -273,11 +259,11 @@ def tree_bytes(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
-def test_cli_output_is_byte_identical_and_complete(small_corpus, tmp_path, capsys, monkeypatch):
+def test_cli_output_is_byte_identical_and_complete(small_corpus, tmp_path, tage):
     path, instructions = small_corpus
     outs = [tmp_path / "a", tmp_path / "b"]
     for out in outs:
-        code, _, err = run_tage(capsys, monkeypatch, "split", path, "--ratios", "0.6,0.1,0.3", "--seed", "9",
+        code, _, err = tage("split", path, "--ratios", "0.6,0.1,0.3", "--seed", "9",
                                 "-o", out, "--max-overlap", "test=0.9")
         assert code == 0, err
     assert tree_bytes(outs[0]) == tree_bytes(outs[1])
@@ -289,18 +275,18 @@ def test_cli_output_is_byte_identical_and_complete(small_corpus, tmp_path, capsy
     # everything but the split field is untouched
     for ins in instructions:
         assert by_id[ins.id].model_copy(update={"split": None}) == ins.model_copy(update={"split": None})
-    code, _, _ = run_tage(capsys, monkeypatch, "split", path, "--seed", "10", "-o", tmp_path / "c")
+    code, _, _ = tage("split", path, "--seed", "10", "-o", tmp_path / "c")
     assert code == 0 and tree_bytes(tmp_path / "c") != tree_bytes(outs[0])
 
 
-def test_cli_keep_json_and_plot(small_corpus, tmp_path, capsys, monkeypatch):
+def test_cli_keep_json_and_plot(small_corpus, tmp_path, tage):
     path, instructions = small_corpus
     first = tmp_path / "v1"
-    assert run_tage(capsys, monkeypatch, "split", path, "-o", first, "--seed", "1")[0] == 0
+    assert tage("split", path, "-o", first, "--seed", "1")[0] == 0
     old = {i.id: i.split for i in read_instructions(first)}
     grown = instructions[20:] + [make(1000 + i, ["fresh", f"w{i}"], ["Motion"]) for i in range(100)]
     write_corpus(tmp_path / "grown", grown, name="small")
-    code, out, err = run_tage(capsys, monkeypatch, "split", tmp_path / "grown", "--keep", first, "-o",
+    code, out, err = tage("split", tmp_path / "grown", "--keep", first, "-o",
                               tmp_path / "v2", "--seed", "2", "--json", "--plot", tmp_path / "p.png")
     assert code == 0, err
     report = json.loads(out)
@@ -311,7 +297,7 @@ def test_cli_keep_json_and_plot(small_corpus, tmp_path, capsys, monkeypatch):
     assert {lab["label"] for lab in report["labels"]} >= {"task:Motion", "tasks:single", "tasks:multi"}
 
 
-def test_cli_bad_input_exits_2_with_a_clear_message(small_corpus, tmp_path, capsys, monkeypatch):
+def test_cli_bad_input_exits_2_with_a_clear_message(small_corpus, tmp_path, tage):
     path, _ = small_corpus
     cases = [
         (["--ratios", "0.6,0.2,0.3"], "add up to"),
@@ -321,21 +307,21 @@ def test_cli_bad_input_exits_2_with_a_clear_message(small_corpus, tmp_path, caps
         (["--stratify", "tasks,colour"], "unknown stratification"),
     ]
     for args, words in cases:
-        code, _, err = run_tage(capsys, monkeypatch, "split", path, "-o", tmp_path / "x", *args)
+        code, _, err = tage("split", path, "-o", tmp_path / "x", *args)
         assert code == 2 and words in err, (args, err)
     (tmp_path / "broken.jsonl").write_text('{"id": "a", "text": "go", "tokens": ["go"]}\n{"id": 3}\n')
-    code, _, err = run_tage(capsys, monkeypatch, "split", tmp_path / "broken.jsonl", "-o", tmp_path / "y")
+    code, _, err = tage("split", tmp_path / "broken.jsonl", "-o", tmp_path / "y")
     assert code == 2 and "broken.jsonl:2" in err
     renamed = tmp_path / "renamed"
     write_corpus(renamed, [i.model_copy(update={"split": "validation"}) for i in read_instructions(path)], name="r")
-    code, _, err = run_tage(capsys, monkeypatch, "split", path, "-o", tmp_path / "z", "--keep", renamed)
+    code, _, err = tage("split", path, "-o", tmp_path / "z", "--keep", renamed)
     assert code == 2 and "validation" in err
     assert not (tmp_path / "x").exists() and not (tmp_path / "z").exists()
 
 
-def test_cli_missed_ceiling_exits_1_and_says_by_how_much(small_corpus, tmp_path, capsys, monkeypatch):
+def test_cli_missed_ceiling_exits_1_and_says_by_how_much(small_corpus, tmp_path, tage):
     path, _ = small_corpus
-    code, _, err = run_tage(capsys, monkeypatch, "split", path, "-o", tmp_path / "o", "--max-overlap", "test=0.01")
+    code, _, err = tage("split", path, "-o", tmp_path / "o", "--max-overlap", "test=0.01")
     assert code == 1 and "missed by" in err
     assert (tmp_path / "o" / "manifest.json").exists()
 
@@ -431,18 +417,18 @@ def test_optional_label_families(families):
     assert r["largest_deviation"]["all_labels"]["of_split"]["deviation_pp"] < 2.0
 
 
-def test_cli_warns_when_a_chain_of_groups_makes_sizes_impossible(tmp_path, capsys, monkeypatch):
+def test_cli_warns_when_a_chain_of_groups_makes_sizes_impossible(tmp_path, tage):
     # every instruction shares a text with the next one's trial: a single chain, one unit of 40
     chain = [make(i, ["go", "to", f"room{i // 2}"], ["Motion"], trial=(i + 1) // 2) for i in range(40)]
     rest = [make(100 + i, [f"w{i}"], ["Picking"]) for i in range(10)]
     write_corpus(tmp_path / "c", chain + rest, name="chain")
-    code, out, err = run_tage(capsys, monkeypatch, "split", tmp_path / "c", "--ratios", "0.5,0.5", "-o",
+    code, out, err = tage("split", tmp_path / "c", "--ratios", "0.5,0.5", "-o",
                               tmp_path / "o", "--json")
     assert code == 0
     report = json.loads(out)
     assert report["leakage"]["largest_unit"] == 40
     assert "sizes missed" in err and "--text-min-words" in err
-    code, out, err = run_tage(capsys, monkeypatch, "split", tmp_path / "c", "--ratios", "0.5,0.5", "-o",
+    code, out, err = tage("split", tmp_path / "c", "--ratios", "0.5,0.5", "-o",
                               tmp_path / "o2", "--json", "--no-text-groups")
     report = json.loads(out)
     assert report["leakage"]["largest_unit"] == 2 and [s["instructions"] for s in report["splits"]] == [25, 25]
