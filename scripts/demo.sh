@@ -13,5 +13,13 @@ echo "== 2. statistics"
 "$TAGE" stats "$CORPUS"
 echo "== 3. export to the tagE release CSV format and import it back"
 "$TAGE" export tage-release "$CORPUS" -o "$OUT/release-csv"
-"$TAGE" import tage-release "$OUT/release-csv" -o "$OUT/reimported"
+"$TAGE" import tage-release "$OUT/release-csv" -o "$OUT/reimported" --name household
 "$TAGE" validate "$OUT/reimported" --errors-only
+echo "== 4. re-split with stratification and a lexical-overlap ceiling on the test split"
+"$TAGE" split "$CORPUS" --ratios 0.6,0.1,0.3 --seed 0 --max-overlap test=0.6 -o "$OUT/split"
+echo "== 5. ground the arguments against another detector vocabulary (ALFRED's objects)"
+"$TAGE" ground "$CORPUS" --vocab alfred-objects -o "$OUT/alfred-grounded" --show 3
+echo "== 6. exports for other tools"
+"$TAGE" export seq2seq "$CORPUS" -o "$OUT/seq2seq"
+"$TAGE" export conll "$CORPUS" -o "$OUT/conll"
+"$TAGE" export spacy "$CORPUS" -o "$OUT/spacy"

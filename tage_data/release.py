@@ -175,11 +175,12 @@ def release_files(folder: Path) -> list[tuple[str, Path]]:
     return found
 
 
-def iter_release(folder: Path, problems: list[CsvProblem] | None = None) -> Iterator[RowAnalysis]:
+def iter_release(folder: Path, problems: list[CsvProblem] | None = None, corpus: str = CORPUS) -> Iterator[RowAnalysis]:
+    """Every row of a release folder, analysed; ids and provenance name ``corpus``."""
     inv, vocab = load_inventory(), load_vocabulary(DEFAULT_VOCABULARY)
     for split, path in release_files(folder):
         for row in read_release_csv(path, problems):
-            yield analyse_row(row, split, inv, vocab)
+            yield analyse_row(row, split, inv, vocab, corpus)
 
 
 def export_release(instructions, out_dir: Path, vocabulary: str = DEFAULT_VOCABULARY) -> dict[str, int]:
@@ -211,7 +212,7 @@ def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportRepo
     log: list[dict] = []
 
     def rows():
-        for a in iter_release(folder):  # a file-level CSV error raises InputError: nothing is written
+        for a in iter_release(folder, corpus=name):  # a file-level CSV error raises InputError: nothing is written
             ins = a.instruction
             report.rows += 1
             report.by_split[ins.split] = report.by_split.get(ins.split, 0) + 1
@@ -227,9 +228,14 @@ def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportRepo
                                 "text": f.text})
             yield ins
 
-    write_corpus(out, rows(), name=name, description="The tagE release (Sarkar et al., EMNLP 2023 Findings), imported by tage.",
-                 license="MIT", homepage="https://github.com/csarkar/tagE",
-                 citation="Sarkar, Mitra, Pramanick, Nayak. tagE: Enabling an Embodied Agent to Understand Human Instructions. Findings of EMNLP 2023.")
+    if name == CORPUS:
+        about = dict(description="The tagE release (Sarkar et al., EMNLP 2023 Findings), imported by tage.",
+                     license="MIT", homepage="https://github.com/csarkar/tagE",
+                     citation="Sarkar, Mitra, Pramanick, Nayak. tagE: Enabling an Embodied Agent to Understand "
+                              "Human Instructions. Findings of EMNLP 2023.")
+    else:
+        about = dict(description=f"{name}, imported from release-format CSV files by tage.")
+    write_corpus(out, rows(), name=name, **about)
     with atomic_write(Path(out) / "repairs.jsonl") as f:
         for entry in log:
             f.write(json.dumps(entry, ensure_ascii=False) + "\n")

@@ -13,12 +13,14 @@ from ..app import import_app
 def import_tage_release(
     folder: Annotated[Path, typer.Argument(help="The release folder (holding data/train.csv, dev.csv, test.csv).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    name: Annotated[str, typer.Option(help="Corpus name for the manifest, ids and provenance (for other "
+                                      "corpora in the release's CSV format).")] = "tage-release",
 ) -> None:
     """Import the tagE release CSVs: repairs only what is unambiguous, logs each repair in repairs.jsonl,
     and keeps rows that need a person with status needs_review."""
     from ...release import import_release
 
-    r = import_release(folder, output)
+    r = import_release(folder, output, name=name)
     splits = ", ".join(f"{s} {n}" for s, n in r.by_split.items())
     msg.good(f"imported {r.rows} instructions ({splits}) into {output}")
     msg.info(f"{r.repairs} repairs in {r.repaired_rows} rows; log: {output / 'repairs.jsonl'}")
