@@ -61,7 +61,7 @@ def open_in_process(corpus: Path, repeats: int = 3) -> float:
     return best
 
 
-def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]:
+def pty_session(corpus: Path, keys: int, edits: bool = True) -> tuple[float, dict[str, list[float]]]:
     import pexpect
 
     env = {**os.environ, "PYTHONPATH": str(ROOT), "TERM": "xterm-256color"}
@@ -102,7 +102,7 @@ def pty_session(corpus: Path, keys: int) -> tuple[float, dict[str, list[float]]]
     quiet(1.0)
     for i in range(keys):
         out["token cursor right/left"].append(latency(b"\x1b[C" if i % 2 == 0 else b"\x1b[D"))
-    for i in range(keys):
+    for i in range(keys if edits else 0):  # 'd' on an unannotated instruction asks for confirmation instead
         out["d on a valid instruction (an edit: journal write + fsync first)"].append(latency(b"d"))
     child.send(b"\x1b")
     quiet(0.5)
@@ -180,19 +180,29 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=200_000)
     ap.add_argument("--keys", type=int, default=40)
+    ap.add_argument("--corpus", type=Path, help="open this corpus (copied first) instead of a generated one, "
+                                                "e.g. the ALFRED queue from `tage import alfred`")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         corpus = Path(tmp) / "bench-corpus"
         t = time.perf_counter()
-        write_corpus(corpus, generate(args.n), name="bench")
+        if args.corpus:
+            import shutil
+
+            shutil.copytree(args.corpus, corpus)
+            what = f"copied {args.corpus}"
+        else:
+            write_corpus(corpus, generate(args.n), name="bench")
+            what = f"generated {args.n:,} instructions"
         size = sum(f.stat().st_size for f in corpus.iterdir())
-        print(f"generated {args.n:,} instructions ({size / 1e6:.1f} MB) in {time.perf_counter() - t:.1f} s")
+        print(f"{what} ({size / 1e6:.1f} MB) in {time.perf_counter() - t:.1f} s")
         opened = open_in_process(corpus)
         print(f"open in-process (index lines, scan statuses, journal): {opened * 1000:.0f} ms  (target < 2000 ms)")
-        first, lat = pty_session(corpus, args.keys)
+        first, lat = pty_session(corpus, args.keys, edits=not args.corpus)
         print(f"process start to first screen in a pty (Python + Textual start-up included): {first * 1000:.0f} ms")
         for name, xs in lat.items():
-            report(name, xs)
+            if xs:
+                report(name, xs)
         report("baseline: minimal Textual app, same terminal", minimal_baseline(Path(tmp), args.keys))
         print(f"(load average while measuring: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
 
