@@ -36,6 +36,7 @@ def generate(n: int, seed: int = 0) -> Iterator[Instruction]:
                 if rng.random() < 0.6:
                     chunks.append((s, rng.choice(classes)))
             tasks.append(Task(span=Span(start=v, end=v), type=rng.choice(inv.task_types), arguments=tuple(args)))
+        tokens.append(f"n{i}")  # real corpora rarely repeat a sentence; without this a tenth would be duplicates
         tags = ["O"] * len(tokens)
         for s, c in chunks:
             tags[s] = f"B-{c}"

@@ -140,9 +140,10 @@ class Instruction(BaseModel):
     @field_validator("tokens")
     @classmethod
     def _no_blank_tokens(cls, tokens: tuple[str, ...]) -> tuple[str, ...]:
-        for i, tok in enumerate(tokens):
-            if not tok or tok != tok.strip() or any(ch.isspace() for ch in tok):
-                raise ValueError(f"token {i} ({tok!r}) is empty or contains whitespace")
+        if " ".join(tokens).split() != list(tokens):  # one C-level pass; the loop only finds the culprit
+            for i, tok in enumerate(tokens):
+                if not tok or tok.split() != [tok]:
+                    raise ValueError(f"token {i} ({tok!r}) is empty or contains whitespace")
         return tokens
 
     def layer(self, vocabulary: str) -> GroundingLayer | None:
