@@ -26,6 +26,18 @@ class AnnotatorApp(App):
         self.state = state
         self.keymap_overrides = dict(keymap or {})
 
+    def _handle_exception(self, error: Exception) -> None:
+        # A problem in the user's data (say, an unreadable line met while scrolling a lazily read queue)
+        # ends the session with the CLI's one clear message instead of a traceback; edits stay in the journal.
+        if isinstance(error, TageError):
+            self.user_error = error
+            self._return_code = 2
+            self.exit(return_code=2)
+            return
+        super()._handle_exception(error)
+
+    user_error: TageError | None = None
+
     def on_mount(self) -> None:
         if self.keymap_overrides:
             self.set_keymap(self.keymap_overrides)
@@ -76,8 +88,11 @@ def run(corpus: Path, *, save_to: Path | None = None, annotator: str | None = No
         keymap: dict[str, str] | None = None) -> AnnotatorState:
     """Open ``corpus`` (replaying its journal) and run the app until the user quits."""
     state = AnnotatorState.open(corpus, save_to=save_to, annotator=annotator)
+    app = AnnotatorApp(state, keymap)
     try:
-        AnnotatorApp(state, keymap).run()
+        app.run()
     finally:
         state.close()
+    if app.user_error is not None:
+        raise app.user_error
     return state

@@ -306,3 +306,4 @@ async def test_release_csv_saved_to_a_canonical_folder(tmp_path):
     assert [(a.type, a.span.start) for a in args] == [("Theme", 2), ("Goal", 4)]
     manifest = json.loads((out / "manifest.json").read_text())
     assert {f["split"] for f in manifest["files"]} == {"train", "dev"}
+

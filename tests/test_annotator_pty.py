@@ -72,3 +72,21 @@ def test_cli_reports_bad_input_clearly(tmp_path):
     r = subprocess.run([sys.executable, "-m", "tage_data.cli", "annotate", str(tmp_path / "c"), "--keys", str(keys)],
                        env=env, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "unknown binding id" in flat(r.stderr) and "keys.toml" in flat(r.stderr)
+
+
+def test_an_unreadable_line_ends_the_session_with_one_clear_error(tmp_path):
+    corpus = make_corpus(tmp_path / "corpus")
+    data = corpus / "train.jsonl"
+    lines = data.read_text().splitlines()
+    lines[0] = lines[0][:25]  # a truncated record: the lazy queue meets it when it first draws
+    data.write_text("\n".join(lines) + "\n")
+    before = data.read_bytes()
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "TERM": "xterm-256color", "COLUMNS": "110", "LINES": "32"}
+    child = pexpect.spawn(sys.executable, ["-m", "tage_data.cli", "annotate", str(corpus)],
+                          env=env, cwd=str(tmp_path), dimensions=(32, 110), encoding="utf-8", timeout=60)
+    child.expect(pexpect.EOF)
+    child.close()
+    out = child.before
+    assert child.exitstatus == 2
+    assert "train.jsonl:1: not a valid instruction" in out and "Traceback" not in out and "saved" not in out
+    assert data.read_bytes() == before
