@@ -1,0 +1,115 @@
+"""Train tagE and the BIO baseline on the tagE release (train), select on dev, score on test.
+
+    PYTHONPATH=$PWD /work/venv/bin/python benchmarks/bench_model_train.py --minutes 30 --seeds 13 14 15
+
+Needs the release under ../shared (skips cleanly when absent). Prints the strict F1 of the paper (without and
+with grounding, mean and spread over seeds), the span-exact score, and the training time; writes everything
+to ``<out>/results.json`` and the test predictions to ``<out>/<run>/test-predictions.jsonl``. A finished run
+(``result.json`` present) is reused, so the script can be re-run to add seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT / ".." / "shared"
+sys.path.insert(0, str(ROOT))
+
+
+def run_one(kind: str, seed: int, minutes: float, corpus: Path, out: Path, overrides: list[str]) -> dict:
+    from tage_data.corpus import read_instructions, write_jsonl
+    from tage_model.config import load_config
+    from tage_model.predict import Parser
+    from tage_model.scoring import score_instructions
+    from tage_model.train import train
+
+    run = out / f"{kind}-seed{seed}"
+    if (run / "result.json").exists():
+        return json.loads((run / "result.json").read_text())
+    cfg = load_config(ROOT / "tage_model" / "configs" / f"{'tage' if kind == 'tage' else 'baseline'}.toml",
+                      [f"train.corpus={corpus}", f"train.out={run}", f"train.seed={seed}",
+                       f"train.max_minutes={minutes}", *overrides])
+    t0 = time.monotonic()
+    res = train(cfg)
+    train_minutes = (time.monotonic() - t0) / 60
+    test = [i for i in read_instructions(corpus) if i.split == "test"]
+    parser = Parser.from_pretrained(run / "best")
+    preds = parser.parse_instructions(test)
+    write_jsonl(run / "test-predictions.jsonl", preds)
+    scores = score_instructions(test, preds).as_dict()
+    result = {"kind": kind, "seed": seed, "train_minutes": round(train_minutes, 2), "steps": res.steps,
+              "best_epoch": res.best_epoch, "stopped_because": res.stopped_because, "dev": res.best_dev,
+              "test": {k: scores[k] for k in ("precision", "recall", "f1", "precision_grounded",
+                                              "recall_grounded", "f1_grounded")},
+              "test_span_exact": scores["span_exact"], "config": cfg.to_dict()}
+    (run / "result.json").write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def spread(values: list[float]) -> str:
+    if len(values) == 1:
+        return f"{values[0]:.3f} (1 seed)"
+    return f"{statistics.mean(values):.3f} ± {statistics.stdev(values):.3f} (n={len(values)})"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, default=Path("/tmp/tage-bench-train"))
+    ap.add_argument("--seeds", type=int, nargs="+", default=[13, 14, 15])
+    ap.add_argument("--minutes", type=float, default=30.0, help="training wall-time limit per tagE run")
+    ap.add_argument("--baseline-minutes", type=float, default=None, help="per baseline run (default: --minutes)")
+    ap.add_argument("--skip-baseline", action="store_true")
+    ap.add_argument("--only-baseline", action="store_true")
+    ap.add_argument("--set", nargs="*", default=[], help="config overrides for the tagE runs, e.g. train.head_lr=1e-3")
+    ap.add_argument("--baseline-set", nargs="*", default=[], help="config overrides for the baseline runs")
+    args = ap.parse_args()
+
+    release = SHARED / "corpora" / "tage-release"
+    if not release.exists():
+        print(f"skipped: the tagE release is not at {release}")
+        return
+    from tage_data.release import import_release
+
+    corpus = args.out / "corpus"
+    if not (corpus / "manifest.json").exists():
+        import_release(release, corpus)
+    results = []
+    kinds = ([] if args.only_baseline else ["tage"]) + ([] if args.skip_baseline else ["bio"])
+    for kind in kinds:
+        for seed in args.seeds:
+            minutes = args.minutes if kind == "tage" or args.baseline_minutes is None else args.baseline_minutes
+            results.append(run_one(kind, seed, minutes, corpus, args.out,
+                                   args.set if kind == "tage" else args.baseline_set))
+            r = results[-1]
+            print(f"{kind} seed {r['seed']}: test F1 {r['test']['f1']:.3f} / grounded {r['test']['f1_grounded']:.3f}"
+                  f"  ({r['train_minutes']:.1f} min, best epoch {r['best_epoch']}, {r['stopped_because']})", flush=True)
+
+    print(f"\nmachine: {platform.platform()}, {platform.processor() or platform.machine()}")
+    print(f"{'model':<6} {'metric':<22} {'without grounding':<28} {'with grounding':<28}")
+    summary = {}
+    for kind in kinds:
+        rs = [r for r in results if r["kind"] == kind]
+        row = {}
+        for m in ("precision", "recall", "f1"):
+            a, b = [r["test"][m] for r in rs], [r["test"][f"{m}_grounded"] for r in rs]
+            print(f"{kind:<6} {m:<22} {spread(a):<28} {spread(b):<28}")
+            row[m] = a
+            row[f"{m}_grounded"] = b
+        se = [r["test_span_exact"]["tasks_and_arguments"]["f1"] for r in rs]
+        seg = [r["test_span_exact"]["tasks_and_arguments_grounded"]["f1"] for r in rs]
+        print(f"{kind:<6} {'span-exact F1':<22} {spread(se):<28} {spread(seg):<28}")
+        print(f"{kind:<6} {'train minutes':<22} {spread([r['train_minutes'] for r in rs])}")
+        summary[kind] = row
+    (args.out / "results.json").write_text(json.dumps({"runs": results, "summary": summary}, indent=2) + "\n")
+    print(f"\nresults: {args.out / 'results.json'}")
+
+
+if __name__ == "__main__":
+    main()

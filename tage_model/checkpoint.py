@@ -1,0 +1,85 @@
+"""A trained model folder — no pickle anywhere:
+
+    model.safetensors      all weights (encoder included)
+    config.json            the resolved run configuration (tage_model.config.Config)
+    inventories.json       label lists used (task / argument types with EOS, grounding tags, vocabulary)
+                           and the sha256 of the inventory files they came from
+    encoder/               the encoder's architecture (config.json) and its tokenizer files
+    metrics.json           dev scores of this checkpoint
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from tage_data.atomic import atomic_directory, atomic_write
+from tage_data.errors import InputError
+
+from .config import Config
+from .data import Labels
+
+
+def build_model(cfg: Config, bert, labels: Labels):
+    if cfg.model.kind == "tage":
+        from .model import TagE
+        return TagE(cfg.model, bert, labels)
+    if cfg.model.kind == "bio":
+        from .baseline import BioTagger
+        return BioTagger(cfg.model, bert, labels)
+    raise InputError(f"unknown model.kind {cfg.model.kind!r}", fix="use model.kind=tage or model.kind=bio")
+
+
+def _inventory_hashes() -> dict[str, str]:
+    from tage_data.corpus import sha256_file
+    from tage_data.inventory import schemas_dir
+
+    return {p.name: sha256_file(p) for p in sorted((schemas_dir() / "inventory").glob("*.json"))}
+
+
+def save_model(folder: Path, model, cfg: Config, labels: Labels, tokenizer, metrics: dict | None = None,
+               extra=None) -> None:
+    """Write the model folder atomically (a crash never leaves half a checkpoint over a good one)."""
+    from safetensors.torch import save_file
+
+    with atomic_directory(folder) as tmp:
+        state = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
+        save_file(state, str(tmp / "model.safetensors"), metadata={"format": "pt", "kind": cfg.model.kind})
+        (tmp / "config.json").write_text(cfg.to_json(), encoding="utf-8")
+        inv = json.loads(labels.to_json())
+        inv["inventory_sha256"] = _inventory_hashes()
+        (tmp / "inventories.json").write_text(json.dumps(inv, indent=2) + "\n", encoding="utf-8")
+        enc = tmp / "encoder"
+        enc.mkdir()
+        model.encoder.bert.config.to_json_file(str(enc / "config.json"))
+        tokenizer.save_pretrained(str(enc))
+        (tmp / "metrics.json").write_text(json.dumps(metrics or {}, indent=2) + "\n", encoding="utf-8")
+        if extra is not None:
+            extra(tmp)  # more files that must appear together with the weights (training state)
+
+
+def load_model(folder: Path | str):
+    """(model in eval mode, tokenizer, config, labels) from a model folder."""
+    from safetensors.torch import load_file
+    from transformers import AutoTokenizer
+
+    from .encoders import encoder_from_config
+
+    folder = Path(folder)
+    for name in ("model.safetensors", "config.json", "inventories.json", "encoder/config.json"):
+        if not (folder / name).exists():
+            raise InputError(f"not a tagE model folder: {name} is missing", file=str(folder),
+                             fix="point at the folder `tage train` wrote (its best/ sub-folder)")
+    cfg = Config.from_dict(json.loads((folder / "config.json").read_text(encoding="utf-8")), str(folder / "config.json"))
+    labels = Labels.from_file(folder / "inventories.json")
+    tokenizer = AutoTokenizer.from_pretrained(str(folder / "encoder"), use_fast=True)
+    bert = encoder_from_config(json.loads((folder / "encoder" / "config.json").read_text(encoding="utf-8")))
+    model = build_model(cfg, bert, labels)
+    model.load_state_dict(load_file(str(folder / "model.safetensors")), strict=True)
+    model.eval()
+    return model, tokenizer, cfg, labels
+
+
+def write_json(path: Path, data: dict) -> None:
+    with atomic_write(path) as f:
+        f.write(json.dumps(data, indent=2) + "\n")

@@ -1,0 +1,323 @@
+"""Scores of predicted instructions against gold — the paper's strict F1 and a stricter span-exact score.
+
+Pure Python (no torch), so ``tage evaluate --pred`` works without the model dependencies.
+
+**Strict F1** (the paper's table, as the release's scorer defines it), over the seq2seq view: lowercased
+types and phrases, each argument with its grounding (``unk`` counts as a label). A predicted task *matches*
+a gold task when type and phrase are equal; only arguments are counted: an argument is a hit when it sits
+in a matched task and its (type, phrase) — or (type, phrase, grounding) "with grounding" — equals an
+argument of that gold task. Precision = hits / predicted arguments, recall = hits / gold arguments.
+What the release's scorer gets wrong, and what we do instead:
+
+* a gold argument can be hit repeatedly      -> each gold argument (and gold task) is matched at most once;
+* greedy task matching depends on order      -> among tasks with equal (type, phrase), the assignment
+                                                 with the most argument hits is chosen;
+* unknown types / malformed pieces ignored   -> they are predictions: false positives;
+* one stray leading ``;`` zeroes a row       -> empty pieces carry nothing and are skipped, the rest scores;
+* fewer predictions than gold rows accepted  -> a prediction list of the wrong length is an error;
+* per-type precision and recall swapped      -> precision = hits / predicted, recall = hits / gold.
+
+**Span-exact** (ours): tasks count as well as arguments; a task is (span, type), an argument is
+(its task's span and type, span, type [, grounding]); each gold item matched at most once.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+
+from tage_data.grounding import grounding_of
+from tage_data.model import Instruction
+
+NONE = "None"  # the confusion matrix's row / column for a missed or spurious task
+
+
+@dataclass(frozen=True)
+class SArg:
+    type: str
+    phrase: str
+    grounding: str
+    span: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
+class STask:
+    type: str
+    phrase: str
+    arguments: tuple[SArg, ...] = ()
+    span: tuple[int, int] | None = None
+
+
+@dataclass(frozen=True)
+class Row:
+    """One instruction as the scorer sees it. ``malformed``: unreadable pieces of a prediction."""
+
+    id: str
+    tasks: tuple[STask, ...]
+    malformed: int = 0
+    has_spans: bool = True
+
+
+def row_from_instruction(ins: Instruction, vocabulary: str = "tage-release@1", unknown: str = "unk") -> Row:
+    layer = ins.layer(vocabulary)
+    low = [t.lower() for t in ins.tokens]
+
+    def phrase(s) -> str:
+        return " ".join(low[s.start: s.end + 1])
+
+    tasks = tuple(
+        STask(t.type.lower(), phrase(t.span),
+              tuple(SArg(a.type.lower(), phrase(a.span), grounding_of(layer, a.span, unknown), (a.span.start, a.span.end))
+                    for a in t.arguments),
+              (t.span.start, t.span.end))
+        for t in ins.tasks)
+    return Row(ins.id, tasks)
+
+
+_TYPE_PHRASE = re.compile(r"^\s*([a-z_][a-z0-9_]*)\s*:\s*(\S.*?)\s*$")
+
+
+def row_from_seq2seq(text: str, id: str) -> Row:
+    """A prediction in the release's seq2seq notation, read tolerantly: every element that cannot be read is
+    counted (``malformed``) instead of dropped, and an element of a malformed task is a prediction too."""
+    tasks: list[STask] = []
+    malformed = 0
+    for piece in text.split(";"):
+        if not piece.strip():
+            continue  # an empty piece (e.g. a stray leading ';') predicts nothing
+        head, *elements = piece.split(",")
+        m = _TYPE_PHRASE.match(head.lower())
+        args = []
+        for el in elements:
+            if not el.strip():
+                continue
+            am = _TYPE_PHRASE.match(el.lower())
+            phrase, colon, grounding = am.group(2).rpartition(":") if am else ("", "", "")
+            if not am or not colon or not phrase.strip() or not re.fullmatch(r"\S+", grounding.strip()):
+                malformed += 1
+                continue
+            args.append(SArg(am.group(1), " ".join(phrase.split()), grounding.strip()))
+        if m is None or ":" in m.group(2):
+            malformed += 1 + len(args)  # the task and all its arguments are unreadable predictions
+            continue
+        tasks.append(STask(m.group(1), " ".join(m.group(2).split()), tuple(args)))
+    return Row(id, tuple(tasks), malformed, has_spans=False)
+
+
+# -- counting ---------------------------------------------------------------------------------------------
+@dataclass
+class PRF:
+    tp: int = 0
+    pred: int = 0
+    gold: int = 0
+
+    @property
+    def precision(self) -> float:
+        return self.tp / self.pred if self.pred else 0.0
+
+    @property
+    def recall(self) -> float:
+        return self.tp / self.gold if self.gold else 0.0
+
+    @property
+    def f1(self) -> float:
+        p, r = self.precision, self.recall
+        return 2 * p * r / (p + r) if p + r else 0.0
+
+    def add(self, other: "PRF") -> None:
+        self.tp += other.tp
+        self.pred += other.pred
+        self.gold += other.gold
+
+    def as_dict(self) -> dict:
+        return {"precision": round(self.precision, 4), "recall": round(self.recall, 4), "f1": round(self.f1, 4),
+                "tp": self.tp, "pred": self.pred, "gold": self.gold}
+
+
+def _arg_key(a: SArg, grounded: bool) -> tuple:
+    return (a.type, a.phrase, a.grounding) if grounded else (a.type, a.phrase)
+
+
+def _hits(gold: STask, pred: STask, grounded: bool, known_args: frozenset[str] | None) -> Counter:
+    """Argument hits between two matched tasks: a multiset intersection (each gold argument once)."""
+    g = Counter(_arg_key(a, grounded) for a in gold.arguments)
+    p = Counter(_arg_key(a, grounded) for a in pred.arguments if known_args is None or a.type in known_args)
+    return g & p
+
+
+def match_tasks(gold: Sequence[STask], pred: Sequence[STask], grounded: bool,
+                known_tasks: frozenset[str] | None = None, known_args: frozenset[str] | None = None) -> list[tuple[int, int]]:
+    """Pairs (gold index, pred index) of equal (type, phrase), each index used once, maximising argument hits.
+
+    Tasks sharing a (type, phrase) are few, so an exact search over the gold subsets is cheap; for more than
+    10 such gold tasks in one instruction it falls back to greedy matching by hits."""
+    groups: dict[tuple, tuple[list[int], list[int]]] = {}
+    for i, t in enumerate(gold):
+        groups.setdefault((t.type, t.phrase), ([], []))[0].append(i)
+    for i, t in enumerate(pred):
+        if (t.type, t.phrase) in groups and (known_tasks is None or t.type in known_tasks):
+            groups[(t.type, t.phrase)][1].append(i)
+    pairs: list[tuple[int, int]] = []
+    for gi, pi in groups.values():
+        if not pi:
+            continue
+        w = [[sum(_hits(gold[g], pred[p], grounded, known_args).values()) for g in gi] for p in pi]
+        pairs += _best_assignment(gi, pi, w)
+    return sorted(pairs)
+
+
+def _best_assignment(gi: list[int], pi: list[int], w: list[list[int]]) -> list[tuple[int, int]]:
+    if len(gi) > 10:
+        used, out = set(), []
+        for p in sorted(range(len(pi)), key=lambda p: -max(w[p])):
+            free = [g for g in range(len(gi)) if g not in used]
+            if free:
+                g = max(free, key=lambda g: w[p][g])
+                used.add(g)
+                out.append((gi[g], pi[p]))
+        return out
+    # DP over predictions, state = set of gold tasks already taken (bitmask); value = (hits, pairs, choices).
+    best: dict[int, tuple[int, int, tuple]] = {0: (0, 0, ())}
+    for p in range(len(pi)):
+        nxt = dict(best)
+        for mask, (score, npairs, chosen) in best.items():
+            for g in range(len(gi)):
+                if not mask & (1 << g):
+                    cand = (score + w[p][g], npairs + 1, chosen + ((gi[g], pi[p]),))
+                    key = mask | (1 << g)
+                    if key not in nxt or cand[:2] > nxt[key][:2]:
+                        nxt[key] = cand
+        best = nxt
+    return list(max(best.values(), key=lambda v: v[:2])[2])
+
+
+@dataclass
+class Scores:
+    """Counts of one scoring run; :meth:`as_dict` gives the JSON report."""
+
+    instructions: int = 0
+    strict: PRF = field(default_factory=PRF)
+    strict_grounded: PRF = field(default_factory=PRF)
+    per_task_type: dict[str, list[PRF]] = field(default_factory=dict)  # [without, with grounding]
+    per_argument_type: dict[str, list[PRF]] = field(default_factory=dict)
+    span_tasks: PRF = field(default_factory=PRF)
+    span_all: PRF = field(default_factory=PRF)  # tasks + arguments
+    span_all_grounded: PRF = field(default_factory=PRF)
+    span_available: bool = True
+    confusion: Counter = field(default_factory=Counter)  # (gold type, pred type) -> count
+
+    def as_dict(self) -> dict:
+        out = {"instructions": self.instructions,
+               "precision": round(self.strict.precision, 4), "recall": round(self.strict.recall, 4),
+               "f1": round(self.strict.f1, 4),
+               "precision_grounded": round(self.strict_grounded.precision, 4),
+               "recall_grounded": round(self.strict_grounded.recall, 4), "f1_grounded": round(self.strict_grounded.f1, 4),
+               "strict": self.strict.as_dict(), "strict_grounded": self.strict_grounded.as_dict(),
+               "per_task_type": {k: {"without_grounding": v[0].as_dict(), "with_grounding": v[1].as_dict()}
+                                 for k, v in sorted(self.per_task_type.items())},
+               "per_argument_type": {k: {"without_grounding": v[0].as_dict(), "with_grounding": v[1].as_dict()}
+                                     for k, v in sorted(self.per_argument_type.items())}}
+        if self.span_available:
+            out["span_exact"] = {"tasks": self.span_tasks.as_dict(), "tasks_and_arguments": self.span_all.as_dict(),
+                                 "tasks_and_arguments_grounded": self.span_all_grounded.as_dict()}
+        out["confusion"] = [{"gold": g, "pred": p, "count": n} for (g, p), n in sorted(self.confusion.items())]
+        return out
+
+
+def _per(table: dict[str, list[PRF]], key: str, grounded: bool) -> PRF:
+    return table.setdefault(key, [PRF(), PRF()])[int(grounded)]
+
+
+def score_row(gold: Row, pred: Row, scores: Scores, known_tasks: frozenset[str] | None = None,
+              known_args: frozenset[str] | None = None) -> None:
+    scores.instructions += 1
+    for grounded, total in ((False, scores.strict), (True, scores.strict_grounded)):
+        row = PRF(pred=sum(len(t.arguments) for t in pred.tasks) + pred.malformed,
+                  gold=sum(len(t.arguments) for t in gold.tasks))
+        for t in gold.tasks:
+            _per(scores.per_task_type, t.type, grounded).gold += len(t.arguments)
+            for a in t.arguments:
+                _per(scores.per_argument_type, a.type, grounded).gold += 1
+        for t in pred.tasks:
+            _per(scores.per_task_type, t.type, grounded).pred += len(t.arguments)
+            for a in t.arguments:
+                _per(scores.per_argument_type, a.type, grounded).pred += 1
+        for g, p in match_tasks(gold.tasks, pred.tasks, grounded, known_tasks, known_args):
+            hits = _hits(gold.tasks[g], pred.tasks[p], grounded, known_args)
+            row.tp += sum(hits.values())
+            _per(scores.per_task_type, gold.tasks[g].type, grounded).tp += sum(hits.values())
+            for key, n in hits.items():
+                _per(scores.per_argument_type, key[0], grounded).tp += n
+        total.add(row)
+    if gold.has_spans and pred.has_spans:
+        _score_spans(gold, pred, scores, known_tasks, known_args)
+    else:
+        scores.span_available = False
+    _confuse(gold, pred, scores)
+
+
+def _span_items(row: Row, grounded: bool, known_tasks, known_args) -> tuple[Counter, Counter]:
+    tasks, args = Counter(), Counter()
+    for t in row.tasks:
+        ok_task = known_tasks is None or t.type in known_tasks
+        tasks[(t.span, t.type if ok_task else None)] += 1
+        for a in t.arguments:
+            ok = ok_task and (known_args is None or a.type in known_args)
+            key = (t.span, t.type, a.span, a.type) + ((a.grounding,) if grounded else ())
+            args[key if ok else (None, id(a))] += 1  # an unknown type never matches
+    return tasks, args
+
+
+def _score_spans(gold: Row, pred: Row, scores: Scores, known_tasks, known_args) -> None:
+    for grounded, total in ((False, scores.span_all), (True, scores.span_all_grounded)):
+        gt, ga = _span_items(gold, grounded, None, None)
+        pt, pa = _span_items(pred, grounded, known_tasks, known_args)
+        task_hits, arg_hits = sum((gt & pt).values()), sum((ga & pa).values())
+        total.add(PRF(task_hits + arg_hits, sum(pt.values()) + sum(pa.values()) + pred.malformed,
+                      sum(gt.values()) + sum(ga.values())))
+        if not grounded:
+            scores.span_tasks.add(PRF(task_hits, sum(pt.values()), sum(gt.values())))
+
+
+def _confuse(gold: Row, pred: Row, scores: Scores) -> None:
+    """Pair tasks by span (by phrase when a side has no spans); same type preferred; misses pair with None."""
+    def where(t: STask):
+        return t.span if gold.has_spans and pred.has_spans else t.phrase
+
+    free = list(range(len(pred.tasks)))
+    for g in gold.tasks:
+        cands = [p for p in free if where(pred.tasks[p]) == where(g)]
+        if cands:
+            p = next((p for p in cands if pred.tasks[p].type == g.type), cands[0])
+            free.remove(p)
+            scores.confusion[(g.type, pred.tasks[p].type)] += 1
+        else:
+            scores.confusion[(g.type, NONE)] += 1
+    for p in free:
+        scores.confusion[(NONE, pred.tasks[p].type)] += 1
+
+
+def score_rows(gold: Iterable[Row], pred: Iterable[Row], known_tasks: Iterable[str] | None = None,
+               known_args: Iterable[str] | None = None) -> Scores:
+    """Score aligned rows. ``known_*``: the valid (lowercased) type names; other predicted types never hit."""
+    gold, pred = list(gold), list(pred)
+    if len(gold) != len(pred):
+        raise ValueError(f"{len(pred)} predictions for {len(gold)} gold instructions")
+    kt = frozenset(t.lower() for t in known_tasks) if known_tasks is not None else None
+    ka = frozenset(a.lower() for a in known_args) if known_args is not None else None
+    scores = Scores()
+    for g, p in zip(gold, pred):
+        score_row(g, p, scores, kt, ka)
+    return scores
+
+
+def score_instructions(gold: Sequence[Instruction], pred: Sequence[Instruction],
+                       vocabulary: str = "tage-release@1") -> Scores:
+    """Score aligned instruction lists with the inventory's types as the known types."""
+    from tage_data.inventory import load_inventory
+
+    inv = load_inventory()
+    return score_rows([row_from_instruction(i, vocabulary) for i in gold],
+                      [row_from_instruction(i, vocabulary) for i in pred], inv.task_types, inv.argument_types)

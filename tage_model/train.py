@@ -1,0 +1,280 @@
+"""The one training loop: AdamW, early stopping on dev, deterministic, resumable, DDP-ready.
+
+    tage train --config tage_model/configs/tage.toml train.corpus=/tmp/release train.out=runs/a
+
+Layout of ``train.out``::
+
+    config.json   the resolved configuration          best/   the best model on dev (a model folder)
+    history.json  loss and dev scores per epoch       last/   the latest state, to resume from
+
+``last/`` holds the model folder plus ``optimizer.safetensors`` and ``trainer.json`` (epoch, batch, step,
+best score, RNG state); running the same command again resumes from it. Shuffling uses a generator
+seeded by (seed, epoch), so a resumed run sees the same batches as an uninterrupted one.
+
+Under ``torchrun --nproc_per_node=N -m tage_data.cli train ...`` every process trains on its share of each
+global batch (``batch_size`` per process) with DistributedDataParallel (gloo on CPU, nccl on GPUs); rank 0
+evaluates, writes checkpoints and tells the others when to stop.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+
+from tage_data.corpus import read_instructions
+from tage_data.errors import InputError
+
+from .checkpoint import build_model, save_model, write_json
+from .config import Config
+from .data import Labels, collate, load_examples
+from .encoders import load_encoder, load_tokenizer
+
+
+@dataclass
+class TrainResult:
+    out: Path
+    epochs: int
+    steps: int
+    best_epoch: int
+    best_dev: dict
+    minutes: float
+    stopped_because: str
+
+
+def _setup_distributed() -> tuple[int, int, torch.device]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    rank = dist.get_rank() if world > 1 else 0
+    if torch.cuda.is_available():
+        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+        torch.cuda.set_device(device)
+    else:
+        device = torch.device("cpu")
+    return rank, world, device
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    torch.manual_seed(seed)
+    torch.use_deterministic_algorithms(True, warn_only=True)
+
+
+def _optimizer(model, cfg: Config) -> torch.optim.AdamW:
+    enc = [p for n, p in model.named_parameters() if n.startswith("encoder.")]
+    heads = [p for n, p in model.named_parameters() if not n.startswith("encoder.")]
+    head_lr = cfg.train.head_lr if cfg.train.head_lr is not None else cfg.train.lr
+    return torch.optim.AdamW([{"params": enc, "lr": cfg.train.lr}, {"params": heads, "lr": head_lr}],
+                             weight_decay=cfg.train.weight_decay)
+
+
+def _save_optimizer(path: Path, opt: torch.optim.Optimizer) -> None:
+    from safetensors.torch import save_file
+
+    sd = opt.state_dict()
+    tensors = {f"state.{i}.{k}": v.detach().cpu().contiguous() for i, st in sd["state"].items()
+               for k, v in st.items() if isinstance(v, torch.Tensor)}
+    save_file(tensors, str(path), metadata={"param_groups": json.dumps(sd["param_groups"])})
+
+
+def _load_optimizer(path: Path, opt: torch.optim.Optimizer) -> None:
+    from safetensors import safe_open
+
+    state: dict[int, dict] = {}
+    with safe_open(str(path), framework="pt") as f:
+        groups = json.loads(f.metadata()["param_groups"])
+        for key in f.keys():
+            _, i, name = key.split(".", 2)
+            state.setdefault(int(i), {})[name] = f.get_tensor(key)
+    opt.load_state_dict({"state": state, "param_groups": groups})
+
+
+def evaluate_model(model, tokenizer, cfg: Config, labels: Labels, gold) -> dict:
+    """Strict and span-exact scores of ``model`` on gold instructions (the model is put back in train mode)."""
+    from .predict import Parser
+    from .scoring import score_instructions
+
+    was_training = model.training
+    model.eval()
+    preds = Parser(model, tokenizer, cfg, labels).parse_instructions(gold)
+    model.train(was_training)
+    return score_instructions(gold, preds, labels.vocabulary).as_dict()
+
+
+def _summary(scores: dict) -> dict:
+    keep = ("precision", "recall", "f1", "precision_grounded", "recall_grounded", "f1_grounded")
+    out = {k: scores[k] for k in keep}
+    if "span_exact" in scores:
+        out["span_f1"] = scores["span_exact"]["tasks_and_arguments"]["f1"]
+    return out
+
+
+def train(cfg: Config, log=None) -> TrainResult:
+    """Train as configured; resumes from ``<out>/last`` when it exists."""
+    t = cfg.train
+    if not t.corpus:
+        raise InputError("no training corpus given", fix="set train.corpus=<corpus folder> (e.g. from `tage import tage-release`)")
+    rank, world, device = _setup_distributed()
+    main = rank == 0
+    log = log or (lambda s: print(s, file=sys.stderr)) if main else (lambda s: None)
+    torch.set_num_threads(max(1, t.threads))
+    seed_everything(t.seed)
+    out = Path(t.out)
+
+    labels = Labels.default(t.vocabulary)
+    skipped: list[str] = []
+    train_ex = load_examples(t.corpus, t.train_split, labels, skipped)
+    if t.limit_train:
+        train_ex = train_ex[: t.limit_train]
+    dev_gold = [i for i in read_instructions(t.corpus) if i.split == t.dev_split]
+    if not dev_gold:
+        raise InputError(f"no instructions of split {t.dev_split!r}", file=t.corpus, fix="set train.dev_split")
+    for s in skipped[:5]:
+        log(f"skipped (cannot be encoded): {s}")
+
+    tokenizer = load_tokenizer(cfg.encoder)
+    model = build_model(cfg, load_encoder(cfg.encoder), labels).to(device)
+    opt = _optimizer(model, cfg)
+    state = {"epoch": 0, "batch": 0, "step": 0, "best": -1.0, "best_epoch": -1, "bad_epochs": 0, "history": []}
+
+    last = out / "last"
+    if (last / "trainer.json").exists():
+        from safetensors.torch import load_file
+
+        saved = json.loads((last / "config.json").read_text(encoding="utf-8"))
+        if _comparable(saved) != _comparable(cfg.to_dict()):
+            raise InputError("the run folder holds a different configuration", file=str(out / "config.json"),
+                             fix="use a new train.out, or the same config to resume")
+        model.load_state_dict(load_file(str(last / "model.safetensors")))
+        _load_optimizer(last / "optimizer.safetensors", opt)
+        state = json.loads((last / "trainer.json").read_text(encoding="utf-8"))
+        rng = load_file(str(last / "rng.safetensors"))
+        torch.set_rng_state(rng["torch"])
+        log(f"resuming from {last}: epoch {state['epoch'] + 1}, batch {state['batch']}, step {state['step']}")
+    elif main:
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "config.json", cfg.to_dict())
+
+    net = model
+    if world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
+
+    def save_last() -> None:
+        from safetensors.torch import save_file
+
+        def training_state(folder: Path) -> None:
+            _save_optimizer(folder / "optimizer.safetensors", opt)
+            save_file({"torch": torch.get_rng_state()}, str(folder / "rng.safetensors"))
+            (folder / "trainer.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
+
+        save_model(last, model, cfg, labels, tokenizer, extra=training_state)
+
+    per_step = t.batch_size * world
+    start_time, stopped = time.monotonic(), "epochs"
+    progress = _progress(main and t.progress)
+    with progress:
+        while state["epoch"] < t.epochs:
+            epoch = state["epoch"]
+            g = torch.Generator().manual_seed(t.seed * 1000 + epoch)
+            order = torch.randperm(len(train_ex), generator=g).tolist()
+            if world > 1 and len(order) % per_step:  # every rank needs the same number of batches
+                order += order[: per_step - len(order) % per_step]
+            n_batches = math.ceil(len(order) / per_step)
+            task = progress.add_task(f"epoch {epoch + 1}", total=n_batches, completed=state["batch"], info="")
+            net.train()
+            running, seen = 0.0, 0
+            for b in range(state["batch"], n_batches):
+                chunk = order[b * per_step: (b + 1) * per_step][rank::world]
+                batch = collate([train_ex[i] for i in chunk], tokenizer, cfg.encoder.pooling,
+                                cfg.encoder.max_subwords).to(device)
+                losses = net(batch)
+                opt.zero_grad(set_to_none=True)
+                losses["loss"].backward()
+                if t.grad_clip:
+                    torch.nn.utils.clip_grad_norm_(model.parameters(), t.grad_clip)
+                opt.step()
+                state["step"] += 1
+                state["batch"] = b + 1
+                running, seen = running + float(losses["loss"].detach()), seen + 1
+                progress.update(task, advance=1, info=f"loss {running / seen:.3f}  best dev F1 {max(state['best'], 0):.3f}")
+                if t.max_steps and state["step"] >= t.max_steps:
+                    stopped = "max_steps"
+                    break
+                if t.max_minutes and _agree((time.monotonic() - start_time) / 60 >= t.max_minutes, world):
+                    stopped = "max_minutes"
+                    break
+            finished_epoch = state["batch"] >= n_batches
+            stop = torch.zeros(1)
+            if main:
+                scores = _summary(evaluate_model(model, tokenizer, cfg, labels, dev_gold))
+                entry = {"epoch": epoch + 1, "step": state["step"], "loss": round(running / max(seen, 1), 4),
+                         "minutes": round((time.monotonic() - start_time) / 60, 2), "dev": scores}
+                state["history"].append(entry)
+                value = scores[t.select_on]
+                if value > state["best"]:
+                    state["best"], state["best_epoch"], state["bad_epochs"] = value, epoch + 1, 0
+                    save_model(out / "best", model, cfg, labels, tokenizer, metrics=entry)
+                elif finished_epoch:
+                    state["bad_epochs"] += 1
+                progress.update(task, info=f"loss {entry['loss']:.3f}  dev F1 {scores['f1']:.3f} "
+                                           f"(grounded {scores['f1_grounded']:.3f})  best {state['best']:.3f}")
+                if finished_epoch:
+                    state["epoch"], state["batch"] = epoch + 1, 0
+                save_last()
+                write_json(out / "history.json", {"history": state["history"]})
+                if state["bad_epochs"] >= t.patience:
+                    stopped = "early_stopping"
+                stop[0] = float(stopped != "epochs" or not finished_epoch)
+            elif finished_epoch:
+                state["epoch"], state["batch"] = epoch + 1, 0
+            if world > 1:
+                dist.broadcast(stop, src=0)
+            if stop.item():
+                break
+    minutes = (time.monotonic() - start_time) / 60
+    best_dev: dict = {}
+    if main:
+        best_entry = max(state["history"], key=lambda e: e["dev"][t.select_on]) if state["history"] else {}
+        best_dev = best_entry.get("dev", {})
+        log(f"stopped ({stopped}) after {state['step']} steps, {minutes:.1f} min; best dev {t.select_on} "
+            f"{state['best']:.4f}; model in {out / 'best'}")
+    if world > 1:
+        dist.barrier()
+    return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped)
+
+
+RUNTIME_KEYS = ("epochs", "max_minutes", "max_steps", "progress", "patience", "threads")
+
+
+def _comparable(cfg: dict) -> dict:
+    """A config without the keys that may change between a run and its resumption."""
+    out = json.loads(json.dumps(cfg))
+    for k in RUNTIME_KEYS:
+        out["train"].pop(k, None)
+    return out
+
+
+def _agree(flag: bool, world: int) -> bool:
+    """Rank 0's answer, on every rank (so all ranks leave the batch loop together)."""
+    if world == 1:
+        return flag
+    x = torch.tensor([float(flag)])
+    dist.broadcast(x, src=0)
+    return bool(x.item())
+
+
+def _progress(enabled: bool):
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TextColumn("{task.fields[info]}"), console=Console(stderr=True), disable=not enabled)
