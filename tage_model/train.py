@@ -231,6 +231,9 @@ def train(cfg: Config, log=None) -> TrainResult:
                     state["epoch"], state["batch"] = epoch + 1, 0
                 save_last()
                 write_json(out / "history.json", {"history": state["history"]})
+                line = (f"epoch {epoch + 1}: step {state['step']}, loss {entry['loss']:.3f}, dev F1 {scores['f1']:.4f} "
+                        f"(grounded {scores['f1_grounded']:.4f}), {entry['minutes']:.1f} min")
+                progress.console.print(line) if t.progress else log(line)
                 if state["bad_epochs"] >= t.patience:
                     stopped = "early_stopping"
                 stop[0] = float(stopped != "epochs" or not finished_epoch)

@@ -1,0 +1,28 @@
+"""``tage train``: train the tagE model (or the baseline) from a config file plus dotted overrides."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .. import msg
+from ..app import app
+
+
+@app.command(context_settings={"allow_extra_args": True})
+def train(
+    overrides: Annotated[list[str] | None, typer.Argument(help="Config overrides: section.key=value (e.g. train.corpus=DIR train.lr=3e-4).")] = None,
+    config: Annotated[Path | None, typer.Option("--config", "-c", help="TOML or JSON config (see tage_model/configs/).")] = None,
+) -> None:
+    """Train; resumes from <train.out>/last when it exists. Runs unchanged under torchrun (DDP)."""
+    from tage_model.config import load_config
+    from tage_model.train import train as run
+
+    cfg = load_config(config, overrides or [])
+    result = run(cfg)
+    if result.best_dev:
+        d = result.best_dev
+        msg.good(f"best dev (epoch {result.best_epoch}): F1 {d['f1']:.4f}, with grounding {d['f1_grounded']:.4f}; "
+                 f"model in {Path(cfg.train.out) / 'best'}")
