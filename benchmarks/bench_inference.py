@@ -1,0 +1,63 @@
+"""Inference speed of a trained model: ms per instruction at batch 1, instructions/s batched.
+
+    PYTHONPATH=$PWD /work/venv/bin/python benchmarks/bench_inference.py --model /tmp/tage-bench-train/tage-seed13/best
+
+Texts: the release's test split from ../shared (skips cleanly when absent). Threads: 2 and 1 (torch
+intra-op threads; the machine may be shared, so both are reported). The time covers tokenisation, the
+encoder, both decoders and building the Instruction objects.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT / ".." / "shared"
+sys.path.insert(0, str(ROOT))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--model", type=Path, required=True)
+    ap.add_argument("--n", type=int, default=200, help="instructions timed at batch 1")
+    ap.add_argument("--batch", type=int, default=64)
+    ap.add_argument("--threads", type=int, nargs="+", default=[2, 1])
+    args = ap.parse_args()
+
+    release = SHARED / "corpora" / "tage-release" / "data" / "test.csv"
+    if not release.exists():
+        print(f"skipped: {release} is not there")
+        return
+    import torch
+
+    from tage_data.codecs.release_csv import read_release_csv
+    from tage_model.predict import Parser
+
+    texts = [r.input for r in read_release_csv(release)]
+    parser = Parser.from_pretrained(args.model)
+    print(f"machine: {platform.platform()}; model {args.model} ({parser.cfg.model.kind}, encoder {parser.cfg.encoder.name})")
+    print(f"{len(texts)} test instructions, mean {statistics.mean(len(t.split()) for t in texts):.1f} tokens")
+    for threads in args.threads:
+        torch.set_num_threads(threads)
+        for t in texts[:10]:
+            parser.parse(t)  # warm-up
+        times = []
+        for t in texts[: args.n]:
+            t0 = time.perf_counter()
+            parser.parse(t)
+            times.append((time.perf_counter() - t0) * 1000)
+        t0 = time.perf_counter()
+        parser.parse_many(texts, batch_size=args.batch)
+        batched = len(texts) / (time.perf_counter() - t0)
+        times.sort()
+        print(f"threads={threads}: batch 1: mean {statistics.mean(times):.1f} ms, median {times[len(times) // 2]:.1f} ms, "
+              f"p90 {times[int(len(times) * 0.9)]:.1f} ms per instruction; batch {args.batch}: {batched:.0f} instructions/s")
+
+
+if __name__ == "__main__":
+    main()
