@@ -101,7 +101,7 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
                            ("per argument type", "per_argument_type")):
             pt = Table(title=title, title_justify="left")
             for c in ("type", "P", "R", "F1", "P grounded", "R grounded", "F1 grounded", "gold"):
-                pt.add_column(c, justify="left" if c == "type" else "right")
+                pt.add_column(c, justify="left" if c == "type" else "right", no_wrap=c == "type")
             for name, v in d[key].items():
                 a, b = v["without_grounding"], v["with_grounding"]
                 pt.add_row(name, f"{a['precision']:.3f}", f"{a['recall']:.3f}", f"{a['f1']:.3f}",
@@ -110,7 +110,7 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
     if confusion:
         labels, matrix = confusion_matrix(scores)
         ct = Table(title="task types: gold (rows) x predicted (columns)", title_justify="left")
-        ct.add_column("gold \\ pred")
+        ct.add_column("gold \\ pred", no_wrap=True)
         for lab in labels:
             ct.add_column(lab[:6], justify="right")
         for i, (lab, row) in enumerate(zip(labels, matrix)):
