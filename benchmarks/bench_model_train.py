@@ -65,6 +65,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=[13, 14, 15])
     ap.add_argument("--minutes", type=float, default=30.0, help="training wall-time limit per tagE run")
     ap.add_argument("--baseline-minutes", type=float, default=None, help="per baseline run (default: --minutes)")
+    ap.add_argument("--baseline-seeds", type=int, nargs="+", default=None, help="seeds of the baseline (default: --seeds)")
     ap.add_argument("--skip-baseline", action="store_true")
     ap.add_argument("--only-baseline", action="store_true")
     ap.add_argument("--set", nargs="*", default=[], help="config overrides for the tagE runs, e.g. train.head_lr=1e-3")
@@ -83,13 +84,15 @@ def main() -> None:
     results = []
     kinds = ([] if args.only_baseline else ["tage"]) + ([] if args.skip_baseline else ["bio"])
     for kind in kinds:
-        for seed in args.seeds:
+        for seed in (args.seeds if kind == "tage" or args.baseline_seeds is None else args.baseline_seeds):
             minutes = args.minutes if kind == "tage" or args.baseline_minutes is None else args.baseline_minutes
             results.append(run_one(kind, seed, minutes, corpus, args.out,
                                    args.set if kind == "tage" else args.baseline_set))
             r = results[-1]
+            epochs = len(json.loads((args.out / f"{kind}-seed{seed}" / "history.json").read_text())["history"])
             print(f"{kind} seed {r['seed']}: test F1 {r['test']['f1']:.3f} / grounded {r['test']['f1_grounded']:.3f}"
-                  f"  ({r['train_minutes']:.1f} min, best epoch {r['best_epoch']}, {r['stopped_because']})", flush=True)
+                  f"  (dev {r['dev'].get('f1', 0):.3f} / {r['dev'].get('f1_grounded', 0):.3f}; {r['train_minutes']:.1f} min, "
+                  f"{r['steps']} steps, {epochs} evaluations, best epoch {r['best_epoch']}, {r['stopped_because']})", flush=True)
 
     print(f"\nmachine: {platform.platform()}, {platform.processor() or platform.machine()}")
     print(f"{'model':<6} {'metric':<22} {'without grounding':<28} {'with grounding':<28}")

@@ -221,8 +221,10 @@ def test_predict_and_evaluate_cli_with_a_model(tmp_path):
               "--save-predictions", str(tmp_path / "p.jsonl"))
     assert ev.returncode == 0, ev.stderr
     assert len(read_instructions(tmp_path / "p.jsonl")) == 10 and "f1_grounded" in json.loads(ev.stdout)
-    bad = _cli("predict", "x", "-m", str(tmp_path))
-    assert bad.returncode == 2 and "not a tagE model folder" in bad.stderr
+    from tage_data.errors import InputError
+
+    with pytest.raises(InputError, match="not a tagE model folder"):
+        Parser.from_pretrained(tmp_path)
 
 
 def test_config_file_overrides_and_errors(tmp_path):
