@@ -97,24 +97,33 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
                       str(x["tp"]), str(x["pred"]), str(x["gold"]))
     console.print(t)
     if per_type:
-        for title, key in (("per task type (arguments inside tasks of the type)", "per_task_type"),
-                           ("per argument type", "per_argument_type")):
+        for title, key in (("per task type (arguments inside tasks of the type); +g: with grounding", "per_task_type"),
+                           ("per argument type; +g: with grounding", "per_argument_type")):
             pt = Table(title=title, title_justify="left")
-            for c in ("type", "P", "R", "F1", "P grounded", "R grounded", "F1 grounded", "gold"):
-                pt.add_column(c, justify="left" if c == "type" else "right", no_wrap=c == "type")
+            for c in ("type", "P", "R", "F1", "P+g", "R+g", "F1+g", "gold"):
+                if c == "type":
+                    pt.add_column(c, max_width=22, no_wrap=True, overflow="ellipsis")
+                else:
+                    pt.add_column(c, justify="right", min_width=5, no_wrap=True)
             for name, v in d[key].items():
-                a, b = v["without_grounding"], v["with_grounding"]
-                pt.add_row(name, f"{a['precision']:.3f}", f"{a['recall']:.3f}", f"{a['f1']:.3f}",
-                           f"{b['precision']:.3f}", f"{b['recall']:.3f}", f"{b['f1']:.3f}", str(a["gold"]))
+                x, y = v["without_grounding"], v["with_grounding"]
+                pt.add_row(name, f"{x['precision']:.3f}", f"{x['recall']:.3f}", f"{x['f1']:.3f}",
+                           f"{y['precision']:.3f}", f"{y['recall']:.3f}", f"{y['f1']:.3f}", str(x["gold"]))
             console.print(pt)
     if confusion:
-        labels, matrix = confusion_matrix(scores)
-        ct = Table(title="task types: gold (rows) x predicted (columns)", title_justify="left")
-        ct.add_column("gold \\ pred", no_wrap=True)
-        for lab in labels:
-            ct.add_column(lab[:6], justify="right")
-        for i, (lab, row) in enumerate(zip(labels, matrix)):
-            ct.add_row(lab, *[(f"[bold]{n}[/]" if i == j else str(n)) if n else "·" for j, n in enumerate(row)])
+        # The full matrix has 17 columns: it is in the JSON report and the PNG; here, per gold type the share
+        # predicted right and the most frequent confusions.
+        ct = Table(title=f"task types ({NONE}: missed or spurious task); full matrix: --json or --confusion-png",
+                   title_justify="left")
+        for c in ("gold type", "right", "of", "most frequent confusions (predicted: count)"):
+            ct.add_column(c, justify="right" if c in ("right", "of") else "left", no_wrap=c != "most frequent confusions (predicted: count)")
+        by_gold: dict[str, dict[str, int]] = {}
+        for (g, p), n in scores.confusion.items():
+            by_gold.setdefault(g, {})[p] = n
+        for g in sorted(by_gold, key=lambda k: (k == NONE, k)):
+            row = by_gold[g]
+            wrong = sorted(((n, p) for p, n in row.items() if p != g), reverse=True)[:3]
+            ct.add_row(g, str(row.get(g, 0)), str(sum(row.values())), ", ".join(f"{p}: {n}" for n, p in wrong))
         console.print(ct)
 
 
