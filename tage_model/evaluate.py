@@ -102,7 +102,7 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
             pt = Table(title=title, title_justify="left")
             for c in ("type", "P", "R", "F1", "P+g", "R+g", "F1+g", "gold"):
                 if c == "type":
-                    pt.add_column(c, max_width=22, no_wrap=True, overflow="ellipsis")
+                    pt.add_column(c, max_width=20, no_wrap=True, overflow="ellipsis")
                 else:
                     pt.add_column(c, justify="right", min_width=5, no_wrap=True)
             for name, v in d[key].items():
