@@ -251,3 +251,23 @@ def test_packaged_encoder_is_pinned(monkeypatch):
     monkeypatch.setattr(encoders, "WEIGHTS_SHA256", "0" * 64)
     with pytest.raises(InputError, match="sha256"):
         encoders.packaged_model_dir()
+
+
+def test_best_spans_is_the_best_ordered_pair():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from tage_model.model import best_spans
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.integers(1, 7), st.integers(0, 10_000))
+    def check(n, seed):
+        g = torch.Generator().manual_seed(seed)
+        N = n + 2  # two padded positions
+        start, end = torch.randn(1, N, generator=g).log_softmax(-1), torch.randn(1, N, generator=g).log_softmax(-1)
+        mask = torch.arange(N)[None] < n
+        s, e = (int(x) for x in best_spans(start, end, mask))
+        best = max((float(start[0, i] + end[0, j]), i, j) for i in range(n) for j in range(i, n))
+        assert s <= e < n and abs(float(start[0, s] + end[0, e]) - best[0]) < 1e-6
+
+    check()

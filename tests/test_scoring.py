@@ -159,3 +159,21 @@ def test_score_does_not_depend_on_prediction_order(gold, pred):
     a = one(gold, pred, spans=False).as_dict()
     b = one(gold, list(reversed(pred)), spans=False).as_dict()
     assert a["strict"] == b["strict"] and a["strict_grounded"] == b["strict_grounded"]
+
+
+phrase = st.lists(st.sampled_from(["the", "red", "cup", "table", "it", "kitchen"]), min_size=1, max_size=3).map(" ".join)
+s2s_tasks = st.lists(st.tuples(st.sampled_from(TASKS), phrase,
+                               st.lists(st.tuples(st.sampled_from(ARGS), phrase, st.sampled_from(["cup", "unk"])),
+                                        max_size=3)), min_size=1, max_size=3)
+
+
+@settings(max_examples=150, deadline=None)
+@given(s2s_tasks)
+def test_tolerant_reader_reads_what_the_writer_writes(structure):
+    from tage_data.codecs.seq2seq import Seq2SeqArgument, Seq2SeqTask, write_seq2seq
+
+    text = write_seq2seq([Seq2SeqTask(t, p, tuple(Seq2SeqArgument(*a) for a in args)) for t, p, args in structure])
+    row = row_from_seq2seq(text, "r")
+    assert row.malformed == 0
+    assert [(t.type, t.phrase, [(a.type, a.phrase, a.grounding) for a in t.arguments]) for t in row.tasks] == \
+        [(t, p, [tuple(a) for a in args]) for t, p, args in structure]
