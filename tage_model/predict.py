@@ -58,7 +58,9 @@ class Parser:
 
     def _run(self, examples: list[Example]) -> list[dict]:
         batch = collate(examples, self.tokenizer, self.cfg.encoder.pooling, self.cfg.encoder.max_subwords)
-        with torch.inference_mode():
+        # oneDNN's LSTM kernels carry a fixed cost per call that dominates these small decoder LSTMs on CPU
+        # (measured about 2x slower than the native kernels), so inference runs the native ones.
+        with torch.inference_mode(), torch.backends.mkldnn.flags(enabled=False):
             return self.model.parse(batch)
 
     def parse(self, text: str, id: str = "input") -> Instruction:
@@ -69,11 +71,14 @@ class Parser:
         for i, t in enumerate(texts):
             if not tokenize(t):
                 raise InputError(f"instruction {ids[i]} is empty", fix="give a non-empty instruction")
-        out = []
-        for i in range(0, len(texts), batch_size):
-            chunk = [example_from_text(t, id) for t, id in zip(texts[i: i + batch_size], ids[i: i + batch_size])]
-            for ex, text, pred in zip(chunk, texts[i: i + batch_size], self._run(chunk)):
-                out.append(to_instruction(pred, self.labels, id=ex.id, text=text, tokens=ex.tokens, annotator=self.name))
+        # Batches of similar length pad less; results go back in input order.
+        order = sorted(range(len(texts)), key=lambda i: len(texts[i].split()))
+        out: list[Instruction | None] = [None] * len(texts)
+        for k in range(0, len(order), batch_size):
+            idx = order[k: k + batch_size]
+            chunk = [example_from_text(texts[i], ids[i]) for i in idx]
+            for i, ex, pred in zip(idx, chunk, self._run(chunk)):
+                out[i] = to_instruction(pred, self.labels, id=ex.id, text=texts[i], tokens=ex.tokens, annotator=self.name)
         return out
 
     def parse_instructions(self, gold: Sequence[Instruction], batch_size: int = 64) -> list[Instruction]:
