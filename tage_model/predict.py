@@ -6,6 +6,7 @@ grounding head). Modifiers are outside the model's scope: predictions have none 
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -43,6 +44,16 @@ def to_instruction(pred: dict, labels: Labels, *, id: str, text: str, tokens: Se
                        grounding=(GroundingLayer(vocabulary=labels.vocabulary, tags=tuple(tags)),))
 
 
+@contextlib.contextmanager
+def _native_kernels():
+    previous = torch.backends.mkldnn.enabled
+    torch.backends.mkldnn.enabled = False
+    try:
+        yield
+    finally:
+        torch.backends.mkldnn.enabled = previous
+
+
 class Parser:
     def __init__(self, model, tokenizer, cfg, labels: Labels, name: str = "tage-model"):
         self.model, self.tokenizer, self.cfg, self.labels, self.name = model, tokenizer, cfg, labels, name
@@ -60,7 +71,7 @@ class Parser:
         batch = collate(examples, self.tokenizer, self.cfg.encoder.pooling, self.cfg.encoder.max_subwords)
         # oneDNN's LSTM kernels carry a fixed cost per call that dominates these small decoder LSTMs on CPU
         # (measured about 2x slower than the native kernels), so inference runs the native ones.
-        with torch.inference_mode(), torch.backends.mkldnn.flags(enabled=False):
+        with torch.inference_mode(), _native_kernels():
             return self.model.parse(batch)
 
     def parse(self, text: str, id: str = "input") -> Instruction:
