@@ -23,7 +23,8 @@ sys.path.insert(0, str(ROOT))
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--model", type=Path, required=True)
+    ap.add_argument("--model", type=Path, default=Path("/tmp/tage-bench-train/tage-seed13/best"),
+                    help="a trained model folder (default: the first run of bench_model_train.py)")
     ap.add_argument("--n", type=int, default=200, help="instructions timed at batch 1")
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--threads", type=int, nargs="+", default=[2, 1])
@@ -32,6 +33,9 @@ def main() -> None:
     release = SHARED / "corpora" / "tage-release" / "data" / "test.csv"
     if not release.exists():
         print(f"skipped: {release} is not there")
+        return
+    if not (args.model / "model.safetensors").exists():
+        print(f"skipped: no trained model at {args.model} (run benchmarks/bench_model_train.py, or pass --model)")
         return
     import torch
 
