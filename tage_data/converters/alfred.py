@@ -387,7 +387,14 @@ class ChunkCachedTokenizer:
         self.tokenizer = tokenizer or english_tokenizer()
         self.max_entries = max_entries
         self.cache: dict[str, tuple[str, ...]] = {}
-        self.by_chunk = not any(" " in k and k != " " for k in getattr(self.tokenizer, "rules", None) or {})
+        rules = getattr(self.tokenizer, "rules", None) or {}
+        self.by_chunk = not any(" " in k and k != " " for k in rules)
+        # A chunk in which a tokenizer exception matched inside it (":)" in "0:)") can tokenise differently
+        # in context (spaCy re-matches exceptions over the whole text): sentences holding one are tokenised
+        # whole. Found by a property test; in ALFRED 72 chunks ("cabinet's": "'s" is an exception) put 1,820
+        # of 152,513 distinct sentences on the slow path.
+        self.exceptions = frozenset(rules)
+        self.unsafe: set[str] = set()
 
     def tokenize_many(self, texts: list[str]) -> list[list[str]]:
         """Tokens of each text (whitespace already collapsed to single spaces)."""
@@ -397,14 +404,24 @@ class ChunkCachedTokenizer:
             self.cache.clear()
         todo = list(dict.fromkeys(c for t in texts for c in t.split(" ") if c and c not in self.cache))
         for chunk, doc in zip(todo, self.tokenizer.pipe(todo, batch_size=BATCH)):
-            self.cache[chunk] = tuple(tokens_of(doc))
-        out = []
+            toks = tuple(tokens_of(doc))
+            self.cache[chunk] = toks
+            if len(toks) > 1 and any(tok in self.exceptions for tok in toks):
+                self.unsafe.add(chunk)
+        out: list[list[str] | None] = []
+        whole: list[int] = []
         for t in texts:
+            chunks = [c for c in t.split(" ") if c]
+            if self.unsafe and any(c in self.unsafe for c in chunks):
+                whole.append(len(out))
+                out.append(None)
+                continue
             toks: list[str] = []
-            for c in t.split(" "):
-                if c:
-                    toks += self.cache[c]
+            for c in chunks:
+                toks += self.cache[c]
             out.append(toks)
+        for i, doc in zip(whole, self.tokenizer.pipe([texts[i] for i in whole], batch_size=BATCH)):
+            out[i] = tokens_of(doc)
         return out
 
 
