@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job on the bundled corpus (never on ../shared): validate, describe, convert, split, train, predict.
+# The main job on the bundled corpus (never on ../shared): validate, describe, convert, split, re-ground,
+# export, train, evaluate, predict. Takes about three minutes on two CPU cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 TAGE=${TAGE:-.venv/bin/tage}
@@ -23,3 +24,10 @@ echo "== 6. exports for other tools"
 "$TAGE" export seq2seq "$CORPUS" -o "$OUT/seq2seq"
 "$TAGE" export conll "$CORPUS" -o "$OUT/conll"
 "$TAGE" export spacy "$CORPUS" -o "$OUT/spacy"
+echo "== 7. train the tagE model on the bundled corpus (a short CPU run; the full recipe is in docs/model.md)"
+"$TAGE" train --config tage_model/configs/tage.toml train.corpus="$CORPUS" train.out="$OUT/model" \
+    train.epochs=15 train.head_lr=1e-3 train.progress=false
+echo "== 8. evaluate on its test split, and parse a new instruction"
+"$TAGE" evaluate --model "$OUT/model/best" --gold "$CORPUS" --split test --json > "$OUT/evaluation.json"
+"$TAGE" predict -m "$OUT/model/best" "pick up the red cup and put it in the sink"
+echo "demo finished: everything it wrote is in $OUT/"
