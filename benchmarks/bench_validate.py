@@ -9,6 +9,7 @@ core, with peak memory flat in corpus size.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -63,7 +64,10 @@ def main() -> None:
           f"(+{big['peak_rss_mib'] - small['peak_rss_mib']:.1f} MiB: the duplicate/leakage hash index, ~{(big['peak_rss_mib'] - small['peak_rss_mib']) * 1024 * 1024 / (big['instructions'] - small['instructions']):.0f} B per instruction)")
     print(f"without cross-instruction checks (--no-cross), peak RSS at {big['instructions']:,}: {flat['peak_rss_mib']:.1f} MiB "
           f"vs {small['peak_rss_mib']:.1f} MiB at {small['instructions']:,} with them")
-    print(f"target >= 50,000 instructions/s: {'met' if big['per_second'] >= 50_000 else 'NOT met'} ({big['per_second']:,.0f}/s)")
+    for label, r in (("streaming, flat memory (--no-cross)", flat), ("with cross-instruction checks", big)):
+        verdict = "met" if r["per_second"] >= 50_000 else "NOT met"
+        print(f"target >= 50,000 instructions/s, {label}: {verdict} ({r['per_second']:,.0f}/s)")
+    print(f"(load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
 
 
 if __name__ == "__main__":
