@@ -23,8 +23,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tage_data.atomic import atomic_directory, atomic_write
-from tage_data.corpus import MANIFEST, CorpusFile, Manifest, corpus_files, dump_instruction, parse_line, read_manifest, sha256_file
+from tage_data.atomic import atomic_write
+from tage_data.corpus import MANIFEST, Manifest, corpus_files, dump_instruction, parse_line, read_manifest, write_corpus
 from tage_data.errors import InputError
 from tage_data.model import Instruction, Status
 
@@ -272,58 +272,25 @@ class CorpusStore:
             raise InputError("refusing to replace something that is not a tagE corpus folder", file=str(target),
                              fix="choose a new --save-to folder")
         base = self.manifest
-        # one output file per input file when the layout came from a corpus folder; by split otherwise
+        file_of = None
         if self.kind == "folder" and base is not None:
-            names = [f.path for f in base.files]
-            splits = [f.split for f in base.files]
-            owners = self._bounds
-        else:
-            names, splits, owners = [], [], []
-        with atomic_directory(target) as tmp:
-            counts: dict[str, int] = {}
-            split_of: dict[str, str | None] = {}
-            handles: dict[str, object] = {}
-            vocabularies: set[str] = set()
-            try:
-                for i, ins in enumerate(self):
-                    if names:
-                        key = names[bisect_right(owners, i) - 1]
-                        split_of.setdefault(key, splits[names.index(key)])
-                    else:
-                        key = f"{ins.split or 'instructions'}.jsonl"
-                        split_of.setdefault(key, ins.split)
-                    fh = handles.get(key)
-                    if fh is None:
-                        (tmp / key).parent.mkdir(parents=True, exist_ok=True)
-                        fh = handles[key] = open(tmp / key, "w", encoding="utf-8")
-                    fh.write(dump_instruction(ins))
-                    fh.write("\n")
-                    counts[key] = counts.get(key, 0) + 1
-                    vocabularies.update(g.vocabulary for g in ins.grounding)
-            finally:
-                for fh in handles.values():
-                    fh.close()
+            # one output file per input file: instruction i stays in the file it was read from
+            names, splits, owners = [f.path for f in base.files], [f.split for f in base.files], self._bounds
+
+            def file_of(i: int, _ins: Instruction) -> tuple[str, str | None]:
+                k = bisect_right(owners, i) - 1
+                return names[k], splits[k]
+
+        extras: list[Path] = []
+        if self.kind == "folder" and self.source.is_dir():
             # files that are not instruction files (e.g. an importer's repairs.jsonl) travel with the corpus
-            if self.kind == "folder" and self.source.is_dir():
-                listed = {f.path for f in base.files} | {MANIFEST}
-                for extra in self.source.iterdir():
-                    if extra.is_file() and extra.name not in listed and not extra.name.startswith("."):
-                        (tmp / extra.name).write_bytes(extra.read_bytes())
-            files = [CorpusFile(path=k, sha256=sha256_file(tmp / k), instructions=n, split=split_of[k])
-                     for k, n in counts.items()]
-            keep = {} if base is None else base.model_dump(
-                include={"name", "version", "description", "license", "citation", "homepage"})
-            keep.setdefault("name", target.name)
-            manifest = Manifest(**keep, files=files, vocabularies=sorted(vocabularies), inventories=_inventory_hashes())
-            (tmp / MANIFEST).write_text(manifest.model_dump_json(indent=2) + "\n", encoding="utf-8")
-        self.manifest = manifest
-
-
-def _inventory_hashes() -> dict[str, str]:
-    """The inventory files' hashes, as the foundation's ``write_corpus`` records them in a manifest."""
-    from tage_data.inventory import schemas_dir
-
-    return {p.name: sha256_file(p) for p in sorted((schemas_dir() / "inventory").glob("*.json"))}
+            listed = {f.path for f in base.files} | {MANIFEST} if base is not None else {MANIFEST}
+            extras = [p for p in sorted(self.source.iterdir())
+                      if p.is_file() and p.name not in listed and not p.name.startswith(".")]
+        keep = {} if base is None else base.model_dump(
+            include={"name", "version", "description", "license", "citation", "homepage"})
+        keep.setdefault("name", target.name)
+        self.manifest = write_corpus(target, self, file_of=file_of, extra_files=extras, **keep)
 
 
 def _is_release(path: Path) -> bool:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -147,22 +147,36 @@ def _inventory_hashes() -> dict[str, str]:
 
 
 def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, name: str, split_files: bool = True,
-                 **manifest_fields) -> Manifest:
-    """Write a corpus folder atomically: one ``<split>.jsonl`` per split (``instructions.jsonl`` if none)."""
+                 file_of: Callable[[int, Instruction], tuple[str, str | None]] | None = None,
+                 extra_files: Iterable[Path] = (), **manifest_fields) -> Manifest:
+    """Write a corpus folder atomically: one ``<split>.jsonl`` per split (``instructions.jsonl`` if none).
+
+    ``file_of(index, instruction) -> (file name, split)`` chooses another layout (the annotator keeps the one it
+    opened); ``extra_files`` (e.g. an importer's repairs.jsonl) are copied in beside the instruction files.
+    """
     folder = Path(folder)
     if folder.exists() and (folder.is_file() or (any(folder.iterdir()) and not (folder / MANIFEST).exists())):
         raise InputError("refusing to replace something that is not a tagE corpus folder", file=str(folder),
                          fix="choose a new output folder, or remove it first")
+
+    def by_split(_: int, ins: Instruction) -> tuple[str, str | None]:
+        split = ins.split if split_files else None
+        return f"{split or 'instructions'}.jsonl", split
+
+    file_of = file_of or by_split
     counts: dict[str, int] = {}
+    split_of: dict[str, str | None] = {}
     vocabularies: set[str] = set()
     with atomic_directory(folder) as tmp:
         handles: dict[str, object] = {}
         try:
-            for ins in instructions:
-                key = (ins.split or "instructions") if split_files else "instructions"
+            for i, ins in enumerate(instructions):
+                key, split = file_of(i, ins)
                 fh = handles.get(key)
                 if fh is None:
-                    fh = handles[key] = open(tmp / f"{key}.jsonl", "w", encoding="utf-8")
+                    (tmp / key).parent.mkdir(parents=True, exist_ok=True)
+                    fh = handles[key] = open(tmp / key, "w", encoding="utf-8")
+                    split_of[key] = split
                 fh.write(dump_instruction(ins))
                 fh.write("\n")
                 counts[key] = counts.get(key, 0) + 1
@@ -170,8 +184,9 @@ def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, nam
         finally:
             for fh in handles.values():
                 fh.close()
-        files = [CorpusFile(path=f"{k}.jsonl", sha256=sha256_file(tmp / f"{k}.jsonl"), instructions=n,
-                            split=None if k == "instructions" else k)
+        for extra in extra_files:
+            (tmp / extra.name).write_bytes(Path(extra).read_bytes())
+        files = [CorpusFile(path=k, sha256=sha256_file(tmp / k), instructions=n, split=split_of[k])
                  for k, n in counts.items()]
         manifest = Manifest(name=name, files=files, vocabularies=sorted(vocabularies),
                             inventories=_inventory_hashes(), **manifest_fields)
