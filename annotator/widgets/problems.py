@@ -3,24 +3,10 @@
 from __future__ import annotations
 
 from rich.text import Text
-from textual.widgets import Static
-
-from ..state import AnnotatorState
+from .state_view import StateView
 
 
-class ProblemsPanel(Static):
-    def __init__(self, state: AnnotatorState, **kw):
-        super().__init__(**kw)
-        self.state = state
-        self._shown: str | None = None
-
-    def on_mount(self) -> None:
-        self.state.subscribe(self._changed)
-        self._changed("open")
-
-    def on_unmount(self) -> None:
-        self.state.unsubscribe(self._changed)
-
+class ProblemsPanel(StateView):
     def _changed(self, what: str) -> None:
         if what in ("open", "edit"):
             text = self.render_problems()

@@ -3,24 +3,14 @@
 from __future__ import annotations
 
 from rich.text import Text
-from textual.widgets import Static
-
-from ..state import AnnotatorState
+from .state_view import StateView
 
 
-class ProgressLine(Static):
-    def __init__(self, state: AnnotatorState, **kw):
-        super().__init__(**kw)
-        self.state = state
-        self._shown: str | None = None
+class ProgressLine(StateView):
+    FIRST = "progress"
 
-    def on_mount(self) -> None:
-        self.state.subscribe(self._changed)
+    def mounted(self) -> None:
         self.set_interval(30, self._tick)
-        self._tick()
-
-    def on_unmount(self) -> None:
-        self.state.unsubscribe(self._changed)
 
     def _changed(self, what: str) -> None:
         self._tick()
@@ -42,20 +32,10 @@ class ProgressLine(Static):
             self.update(t, layout=False)
 
 
-class MessageLine(Static):
+class MessageLine(StateView):
     """The last thing the annotator did or has to say."""
 
-    def __init__(self, state: AnnotatorState, **kw):
-        super().__init__(**kw)
-        self.state = state
-        self._shown: str | None = None
-
-    def on_mount(self) -> None:
-        self.state.subscribe(self._changed)
-        self._changed("message")
-
-    def on_unmount(self) -> None:
-        self.state.unsubscribe(self._changed)
+    FIRST = "message"
 
     def _changed(self, what: str) -> None:
         text = " " + self.state.message if self.state.message else ""

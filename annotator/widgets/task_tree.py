@@ -6,7 +6,7 @@ from __future__ import annotations
 import re
 
 from rich.text import Text
-from textual.widgets import Static
+from .state_view import StateView
 
 from tage_data.findings import Finding
 
@@ -24,19 +24,10 @@ def _locate(f: Finding) -> tuple[int, ...]:
     return (int(m.group(1)) - 1,) if m.group(2) is None else (int(m.group(1)) - 1, int(m.group(2)) - 1)
 
 
-class TaskTree(Static):
+class TaskTree(StateView):
     def __init__(self, state: AnnotatorState, **kw):
-        super().__init__(**kw)
-        self.state = state
-        self._shown: tuple | None = None
+        super().__init__(state, **kw)
         self._lines = -1
-
-    def on_mount(self) -> None:
-        self.state.subscribe(self._changed)
-        self._changed("open")
-
-    def on_unmount(self) -> None:
-        self.state.unsubscribe(self._changed)
 
     def _changed(self, what: str) -> None:
         if what == "message":

@@ -4,7 +4,7 @@ grounding layer under them (the class under a chunk's first token, ``·`` under 
 from __future__ import annotations
 
 from rich.text import Text
-from textual.widgets import Static
+from .state_view import StateView
 
 from tage_data.grounding import chunks
 
@@ -12,18 +12,10 @@ from .. import edits
 from ..state import AnnotatorState
 
 
-class TokenView(Static):
+class TokenView(StateView):
     def __init__(self, state: AnnotatorState, **kw):
-        super().__init__(**kw)
-        self.state = state
+        super().__init__(state, **kw)
         self._lines = -1
-
-    def on_mount(self) -> None:
-        self.state.subscribe(self._changed)
-        self._changed("open")
-
-    def on_unmount(self) -> None:
-        self.state.unsubscribe(self._changed)
 
     def on_resize(self) -> None:
         self._changed("open")
