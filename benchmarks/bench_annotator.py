@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import statistics
 import sys
@@ -61,6 +62,34 @@ def open_in_process(corpus: Path, repeats: int = 3) -> float:
     return best
 
 
+def drain(child, seconds: float = 0.25) -> None:
+    """Read until the terminal has been quiet for ``seconds``."""
+    import pexpect
+
+    while True:
+        try:
+            child.read_nonblocking(65536, timeout=seconds)
+        except pexpect.TIMEOUT:
+            return
+
+
+def key_latency(child, key: bytes) -> float:
+    """Key written -> last byte of the redraw (output then stays quiet for 30 ms)."""
+    import pexpect
+
+    drain(child)
+    t = time.perf_counter()
+    child.send(key)
+    child.read_nonblocking(65536, timeout=5)
+    last = time.perf_counter()
+    while True:
+        try:
+            child.read_nonblocking(65536, timeout=0.03)
+            last = time.perf_counter()
+        except pexpect.TIMEOUT:
+            return last - t
+
+
 def pty_session(corpus: Path, keys: int, edits: bool = True) -> tuple[float, dict[str, list[float]]]:
     import pexpect
 
@@ -72,26 +101,8 @@ def pty_session(corpus: Path, keys: int, edits: bool = True) -> tuple[float, dic
     child.expect(rb"done [\d,]+/")
     first_screen = time.perf_counter() - t0
 
-    def quiet(seconds: float = 0.25) -> None:
-        while True:
-            try:
-                child.read_nonblocking(65536, timeout=seconds)
-            except pexpect.TIMEOUT:
-                return
-
-    def latency(key: bytes) -> float:
-        """Key written -> last byte of the redraw (output then stays quiet for 30 ms)."""
-        quiet()
-        t = time.perf_counter()
-        child.send(key)
-        child.read_nonblocking(65536, timeout=5)
-        last = time.perf_counter()
-        while True:
-            try:
-                child.read_nonblocking(65536, timeout=0.03)
-                last = time.perf_counter()
-            except pexpect.TIMEOUT:
-                return last - t
+    quiet = functools.partial(drain, child)
+    latency = functools.partial(key_latency, child)
 
     quiet(1.0)
     out: dict[str, list[float]] = {"queue j/k": [], "token cursor right/left": [],
@@ -140,29 +151,8 @@ def minimal_baseline(tmp: Path, keys: int) -> list[float]:
                           dimensions=(40, 120), timeout=60)
     child.delaybeforesend = None
     child.expect(rb"done")
-    xs = []
-
-    def quiet(seconds: float = 0.25) -> None:
-        while True:
-            try:
-                child.read_nonblocking(65536, timeout=seconds)
-            except pexpect.TIMEOUT:
-                return
-
-    quiet(1.0)
-    for i in range(keys):
-        quiet()
-        t = time.perf_counter()
-        child.send(b"j" if i % 2 == 0 else b"k")
-        child.read_nonblocking(65536, timeout=5)
-        last = time.perf_counter()
-        while True:
-            try:
-                child.read_nonblocking(65536, timeout=0.03)
-                last = time.perf_counter()
-            except pexpect.TIMEOUT:
-                break
-        xs.append(last - t)
+    drain(child, 1.0)
+    xs = [key_latency(child, b"j" if i % 2 == 0 else b"k") for i in range(keys)]
     child.send(b"q")
     child.expect(pexpect.EOF, timeout=60)
     child.close()
