@@ -10,8 +10,7 @@ from collections.abc import Callable
 
 from .findings import Finding
 from .grounding import bio_problems
-from .inventory import Inventory, Vocabulary, load_vocabulary
-from .errors import InputError
+from .inventory import Inventory, Vocabulary, find_vocabulary
 from .model import Argument, Instruction, Modifier, Task
 
 
@@ -71,14 +70,7 @@ def canonicalize_types(tasks: tuple[Task, ...], inv: Inventory) -> tuple[Task, .
     )
 
 
-def _vocab(key: str) -> Vocabulary | None:
-    try:
-        return load_vocabulary(key)
-    except InputError:
-        return None
-
-
-def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[str], Vocabulary | None] = _vocab,
+def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[str], Vocabulary | None] = find_vocabulary,
                       check_text: bool = True) -> list[Finding]:
     out: list[Finding] = []
     tokens = ins.tokens

@@ -159,4 +159,12 @@ def load_vocabulary(name_or_path: str) -> Vocabulary:
                      fix=f"use one of: {known}, or the path of a vocabulary JSON file")
 
 
+def find_vocabulary(key: str) -> Vocabulary | None:
+    """Like :func:`load_vocabulary`, but None for an unknown one (a finding, not an error, to a validator)."""
+    try:
+        return load_vocabulary(key)
+    except InputError:
+        return None
+
+
 DEFAULT_VOCABULARY = "tage-release@1"

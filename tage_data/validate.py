@@ -18,7 +18,7 @@ from .codecs.release_csv import CsvProblem, read_release_csv
 from .corpus import MANIFEST, corpus_files, iter_lines, load_manifest_or_none, parse_line, sha256_file
 from .errors import InputError
 from .findings import Finding
-from .inventory import Vocabulary, load_inventory, load_vocabulary
+from .inventory import Vocabulary, find_vocabulary, load_inventory, load_vocabulary
 from .model import Instruction, Status
 from .release import analyse_row
 
@@ -182,12 +182,7 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
     extra = {v.key: v for v in map(Vocabulary.from_file, options.vocabularies)}
 
     def vocab_loader(key: str) -> Vocabulary | None:
-        if key in extra:
-            return extra[key]
-        try:
-            return load_vocabulary(key)
-        except InputError:
-            return None
+        return extra.get(key) or find_vocabulary(key)
 
     for target in expand_paths(paths):
         if target.is_dir():
