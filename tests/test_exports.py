@@ -196,9 +196,14 @@ def test_seq2seq_reader_names_a_bad_line(tmp_path):
 @given(CORPORA)
 def test_conll_round_trips_tokens_and_the_chosen_layer(tmp_path_factory, corpus):
     out = tmp_path_factory.mktemp("conll") / "out"
-    report = export_conll(corpus, out, vocabulary="coco@1")
     kept = [x for x in corpus if x.layer("coco@1") is not None
             and x.id == x.id.strip() and not any(c in x.id for c in "\t\r\n")]
+    if corpus and not kept:  # everything skipped: refused, and nothing is written
+        with pytest.raises(InputError, match="nothing could be exported"):
+            export_conll(corpus, out, vocabulary="coco@1")
+        assert not out.exists()
+        return
+    report = export_conll(corpus, out, vocabulary="coco@1")
     assert report.total == len(kept) and len(report.skipped) == len(corpus) - len(kept)
     back = list(read_conll(out)) if kept else []
     assert sorted((s.id, s.tokens, s.tags) for s in back) == sorted(
@@ -290,3 +295,17 @@ def test_release_round_trips_through_docbin(imported_release, tmp_path):
     corpus = read_instructions(imported_release)
     export_docbin(corpus, tmp_path / "out")
     assert list(read_docbin(tmp_path / "out")) == corpus
+
+
+def test_exporting_nothing_leaves_an_earlier_export_as_it_was(tmp_path, tage):
+    from pathlib import Path
+
+    corpus = Path(__file__).resolve().parents[1] / "corpora" / "household" / "corpus"
+    out = tmp_path / "conll"
+    assert tage("export", "conll", corpus, "-o", out).code == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    r = tage("export", "conll", corpus, "-o", out, "--vocabulary", "no-such@1")
+    assert r.code == 2 and "nothing could be exported" in r.err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    r = tage("export", "conll", corpus, "-o", tmp_path / "new", "--vocabulary", "no-such@1")
+    assert r.code == 2 and not (tmp_path / "new").exists()

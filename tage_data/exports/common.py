@@ -67,6 +67,12 @@ def check_replaceable(out: Path | str, fmt: str) -> None:
 
 
 def write_info(folder: Path, fmt: str, report: ExportReport, drops: str, **extra) -> None:
+    """The export's note; the last step inside :func:`export_folder`, so refusing here leaves ``out`` as it was."""
+    if report.total == 0 and report.skipped:
+        ident, why = report.skipped[0]
+        raise InputError(f"nothing could be exported: all {len(report.skipped)} instructions were skipped "
+                         f"({ident}: {why})",
+                         fix="check --vocabulary against `tage stats` (its grounding labels name each layer)")
     info = {"format": fmt, "files": dict(report.written), "skipped": len(report.skipped), "drops": drops, **extra}
     (folder / INFO).write_text(json.dumps(info, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
 

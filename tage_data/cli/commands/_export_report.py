@@ -8,10 +8,6 @@ from .. import msg
 
 
 def report_export(report, output: Path, suffix: str) -> None:
-    if report.total == 0 and report.skipped:
-        ident, why = report.skipped[0]
-        msg.fail(f"nothing could be exported: all {len(report.skipped)} instructions were skipped ({ident}: {why})",
-                 fix="check --vocabulary against `tage stats` (grounding labels show each layer's name@version)")
     files = ", ".join(f"{name}{suffix} ({n})" for name, n in report.written.items()) or "no files"
     msg.good(f"wrote {report.total} instructions to {output}: {files}")
     if report.skipped:
