@@ -8,7 +8,6 @@ file (no manifest) is read as a corpus too.
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -209,6 +208,3 @@ def load_manifest_or_none(path: Path | str) -> Manifest | None:
     path = Path(path)
     return read_manifest(path) if path.is_dir() and (path / MANIFEST).exists() else None
 
-
-def manifest_summary(m: Manifest) -> dict:
-    return json.loads(m.model_dump_json())

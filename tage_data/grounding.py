@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from .model import GroundingLayer, Instruction, Span
+from .model import GroundingLayer, Span
 
 
 @dataclass(frozen=True)
@@ -122,8 +122,3 @@ def grounding_of(layer: GroundingLayer | None, span: Span, unknown: str = "unk")
         return unknown
     return _label_inside(layer.tags, span, unknown)
 
-
-def argument_groundings(instruction: Instruction, vocabulary: str, unknown: str = "unk") -> list[list[str]]:
-    """Per task, per argument: the grounding label under the named layer."""
-    layer = instruction.layer(vocabulary)
-    return [[grounding_of(layer, a.span, unknown) for a in t.arguments] for t in instruction.tasks]
