@@ -1,11 +1,12 @@
 """Train tagE and the BIO baseline on the tagE release (train), select on dev, score on test.
 
-    PYTHONPATH=$PWD /work/venv/bin/python benchmarks/bench_model_train.py --minutes 30 --seeds 13 14 15
+    PYTHONPATH=$PWD /work/venv/bin/python benchmarks/bench_model_train.py --minutes 29 --seeds 13 14 15
 
 Needs the release under ../shared (skips cleanly when absent). Prints the strict F1 of the paper (without and
 with grounding, mean and spread over seeds), the span-exact score, and the training time; writes everything
-to ``<out>/results.json`` and the test predictions to ``<out>/<run>/test-predictions.jsonl``. A finished run
-(``result.json`` present) is reused, so the script can be re-run to add seeds.
+to ``<out>/results.json`` and the test predictions to ``<out>/<run>/test-predictions-<precision>.jsonl``
+(float32, and bfloat16 for the encoder where the CPU has it natively). A finished run (``result.json``
+present) is reused, so the script can be re-run to add seeds; ``--minutes`` includes the dev evaluations.
 """
 
 from __future__ import annotations
@@ -23,32 +24,49 @@ SHARED = ROOT / ".." / "shared"
 sys.path.insert(0, str(ROOT))
 
 
-def run_one(kind: str, seed: int, minutes: float, corpus: Path, out: Path, overrides: list[str]) -> dict:
-    from tage_data.corpus import read_instructions, write_jsonl
-    from tage_model.config import load_config
+def test_scores(run: Path, test: list, precision: str) -> dict:
+    """Strict and span-exact test scores of ``run/best`` with the encoder in ``precision``; predictions saved."""
+    from tage_data.corpus import write_jsonl
     from tage_model.predict import Parser
     from tage_model.scoring import score_instructions
+
+    parser = Parser.from_pretrained(run / "best", precision=precision)
+    preds = parser.parse_instructions(test)
+    write_jsonl(run / f"test-predictions-{precision}.jsonl", preds)
+    scores = score_instructions(test, preds).as_dict()
+    return {**{k: scores[k] for k in ("precision", "recall", "f1", "precision_grounded", "recall_grounded",
+                                       "f1_grounded")}, "span_exact": scores["span_exact"]}
+
+
+def run_one(kind: str, seed: int, minutes: float, corpus: Path, out: Path, overrides: list[str]) -> dict:
+    from tage_data.corpus import read_instructions
+    from tage_model.config import load_config
+    from tage_model.predict import native_bfloat16
     from tage_model.train import train
 
     run = out / f"{kind}-seed{seed}"
-    if (run / "result.json").exists():
-        return json.loads((run / "result.json").read_text())
-    cfg = load_config(ROOT / "tage_model" / "configs" / f"{'tage' if kind == 'tage' else 'baseline'}.toml",
-                      [f"train.corpus={corpus}", f"train.out={run}", f"train.seed={seed}",
-                       f"train.max_minutes={minutes}", *overrides])
-    t0 = time.monotonic()
-    res = train(cfg)
-    train_minutes = (time.monotonic() - t0) / 60
     test = [i for i in read_instructions(corpus) if i.split == "test"]
-    parser = Parser.from_pretrained(run / "best")
-    preds = parser.parse_instructions(test)
-    write_jsonl(run / "test-predictions.jsonl", preds)
-    scores = score_instructions(test, preds).as_dict()
-    result = {"kind": kind, "seed": seed, "train_minutes": round(train_minutes, 2), "steps": res.steps,
-              "best_epoch": res.best_epoch, "stopped_because": res.stopped_because, "dev": res.best_dev,
-              "test": {k: scores[k] for k in ("precision", "recall", "f1", "precision_grounded",
-                                              "recall_grounded", "f1_grounded")},
-              "test_span_exact": scores["span_exact"], "config": cfg.to_dict()}
+    precisions = ["float32"] + (["bfloat16"] if native_bfloat16() else [])
+    if (run / "result.json").exists():
+        result = json.loads((run / "result.json").read_text())
+    else:
+        cfg = load_config(ROOT / "tage_model" / "configs" / f"{'tage' if kind == 'tage' else 'baseline'}.toml",
+                          [f"train.corpus={corpus}", f"train.out={run}", f"train.seed={seed}",
+                           f"train.max_minutes={minutes}", *overrides])
+        t0 = time.monotonic()
+        res = train(cfg)
+        result = {"kind": kind, "seed": seed, "train_minutes": round((time.monotonic() - t0) / 60, 2),
+                  "steps": res.steps, "best_epoch": res.best_epoch, "stopped_because": res.stopped_because,
+                  "dev": res.best_dev, "config": cfg.to_dict()}
+    # "test" is the float32 model; "test_by_precision" adds the encoder in bfloat16 where the CPU has it
+    # (`tage predict`'s default there). Runs of an older version of this script get these filled in.
+    by_precision = result.get("test_by_precision", {})
+    for p in precisions:
+        if p not in by_precision:
+            by_precision[p] = test_scores(run, test, p)
+    result["test_by_precision"] = by_precision
+    result["test"] = {k: v for k, v in by_precision["float32"].items() if k != "span_exact"}
+    result["test_span_exact"] = by_precision["float32"]["span_exact"]
     (run / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
 
@@ -108,6 +126,10 @@ def main() -> None:
         se = [r["test_span_exact"]["tasks_and_arguments"]["f1"] for r in rs]
         seg = [r["test_span_exact"]["tasks_and_arguments_grounded"]["f1"] for r in rs]
         print(f"{kind:<6} {'span-exact F1':<22} {spread(se):<28} {spread(seg):<28}")
+        if all("bfloat16" in r["test_by_precision"] for r in rs):
+            a = [r["test_by_precision"]["bfloat16"]["f1"] for r in rs]
+            b = [r["test_by_precision"]["bfloat16"]["f1_grounded"] for r in rs]
+            print(f"{kind:<6} {'f1, encoder bfloat16':<22} {spread(a):<28} {spread(b):<28}")
         print(f"{kind:<6} {'train minutes':<22} {spread([r['train_minutes'] for r in rs])}")
         summary[kind] = row
     (args.out / "results.json").write_text(json.dumps({"runs": results, "summary": summary}, indent=2) + "\n")

@@ -26,7 +26,7 @@ echo "== 6. exports for other tools"
 "$TAGE" export spacy "$CORPUS" -o "$OUT/spacy"
 echo "== 7. train the tagE model on the bundled corpus (a short CPU run; the full recipe is in docs/model.md)"
 "$TAGE" train --config tage_model/configs/tage.toml train.corpus="$CORPUS" train.out="$OUT/model" \
-    train.epochs=15 train.head_lr=1e-3 train.progress=false
+    train.epochs=15 train.progress=false
 echo "== 8. evaluate on its test split, and parse a new instruction"
 "$TAGE" evaluate --model "$OUT/model/best" --gold "$CORPUS" --split test --json > "$OUT/evaluation.json"
 "$TAGE" predict -m "$OUT/model/best" "pick up the red cup and put it in the sink"

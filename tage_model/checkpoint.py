@@ -75,7 +75,20 @@ def load_model(folder: Path | str):
     tokenizer = AutoTokenizer.from_pretrained(str(folder / "encoder"), use_fast=True)
     bert = encoder_from_config(json.loads((folder / "encoder" / "config.json").read_text(encoding="utf-8")))
     model = build_model(cfg, bert, labels)
-    model.load_state_dict(load_file(str(folder / "model.safetensors")), strict=True)
+    weights = load_file(str(folder / "model.safetensors"))
+    expected = model.state_dict()
+    missing = sorted(expected.keys() - weights.keys())
+    unexpected = sorted(weights.keys() - expected.keys())
+    wrong = sorted(k for k in expected.keys() & weights.keys() if expected[k].shape != weights[k].shape)
+    if missing or unexpected or wrong:
+        def some(names):
+            return ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+        parts = [f"{what}: {some(names)}" for what, names in
+                 (("missing", missing), ("not in this model", unexpected), ("of another shape", wrong)) if names]
+        raise InputError("the saved weights do not fit this version's model (" + "; ".join(parts) + ")",
+                         file=str(folder / "model.safetensors"),
+                         fix="train the model again with this version of tage (the layout of the decoders changed)")
+    model.load_state_dict(weights, strict=True)
     model.eval()
     return model, tokenizer, cfg, labels
 

@@ -53,7 +53,7 @@ class TrainConfig:
     select_on: str = "f1"  # dev score that picks the best checkpoint: "f1" or "f1_grounded"
     max_minutes: float | None = None  # stop after this wall time (the epoch in progress finishes)
     max_steps: int | None = None  # stop after this many optimiser steps (tests, smoke runs)
-    threads: int = 1  # 2 OpenMP threads on a busy 2-core machine made small LSTM ops ~10x slower
+    threads: int = 0  # torch CPU threads; 0: torch's default (one per core, or OMP_NUM_THREADS; 1 under torchrun)
     grad_clip: float = 1.0
     limit_train: int | None = None  # use only the first N training instructions (smoke runs)
     progress: bool = True

@@ -116,7 +116,7 @@ class Batch:
     attention_mask: torch.Tensor  # (B, S)
     pool: torch.Tensor  # (B, N, S) word = pool @ sub-words ("first": one-hot rows, "mean": averaging rows)
     word_mask: torch.Tensor  # (B, N) bool, real words
-    lengths: torch.Tensor  # (B,) words per example (CPU, for packing the BiLSTMs)
+    lengths: torch.Tensor  # (B,) words per example (kept on the CPU)
     tags: torch.Tensor  # (B, N) grounding tag ids
     task_start: torch.Tensor  # (B, T)
     task_end: torch.Tensor  # (B, T)

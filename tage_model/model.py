@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
 
 from .config import ModelConfig
 from .data import Batch, Labels
@@ -41,7 +40,7 @@ class Encoder(nn.Module):
 
     def forward(self, input_ids, attention_mask, pool):
         sub = self.bert(input_ids=input_ids, attention_mask=attention_mask).last_hidden_state  # (B,S,H)
-        return torch.bmm(pool, sub)  # (B,N,S) @ (B,S,H) -> (B,N,H)
+        return torch.bmm(pool, sub.float())  # an encoder run in bfloat16 (inference) hands on float32  # (B,N,S) @ (B,S,H) -> (B,N,H)
 
 
 class Attention(nn.Module):
@@ -60,34 +59,97 @@ class Attention(nn.Module):
         return torch.bmm(weights[:, None, :], values).squeeze(1)  # (X,V)
 
 
+class BiLSTM(nn.Module):
+    """A one-layer bidirectional LSTM over [token states; one vector per row], for the span detectors.
+
+    The token states are the same at every decoding step; only the decoder hidden vector changes. So the
+    token part of the input gates is computed once per decoding (:meth:`prepare`), and each step adds the
+    vector's part and runs the recurrences of both directions together, one batched matrix product per word.
+    This is the arithmetic of nn.LSTM over a packed sequence (tests/test_model.py checks it against nn.LSTM),
+    about twice as fast on CPU: nn.LSTM would redo the whole input projection at every decoding step and run
+    the two directions one after the other. Gate order (i, f, o, g); index 0 forward, 1 backward.
+    """
+
+    def __init__(self, token_dim: int, vector_dim: int, size: int):
+        super().__init__()
+        self.size = size
+        bound = size ** -0.5  # nn.LSTM's initialisation
+        self.w_token = nn.Parameter(torch.empty(2 * 4 * size, token_dim).uniform_(-bound, bound))
+        self.w_vector = nn.Parameter(torch.empty(2 * 4 * size, vector_dim).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(2 * 4 * size).uniform_(-bound, bound))
+        self.w_hidden = nn.Parameter(torch.empty(2, size, 4 * size).uniform_(-bound, bound))
+
+    def prepare(self, states, mask) -> "PreparedStates":
+        # states (X,N,I); mask (X,N)
+        X, N, _ = states.shape
+        gates = F.linear(states, self.w_token, self.bias).view(X, N, 2, 4 * self.size)  # token part + bias
+        # The backward direction reads each row from its own last word: reverse the real words of each row
+        # (padding stays at the end), run it forwards, and reverse its outputs back the same way.
+        t = torch.arange(N, device=states.device)[None, :]
+        n = mask.sum(1, keepdim=True)
+        reverse = torch.where(t < n, n - 1 - t, t)  # (X,N), its own inverse
+        backward = gates[:, :, 1].gather(1, reverse[:, :, None].expand(X, N, 4 * self.size))
+        gates = torch.stack([gates[:, :, 0], backward]).permute(2, 0, 1, 3).contiguous()  # (N,2,X,4c)
+        return PreparedStates(states, mask, gates, reverse)
+
+    def forward(self, prep: "PreparedStates", vector):
+        # vector (X,V) -> outputs (X,N,2c), zero at padding (as pad_packed_sequence leaves them)
+        N, _, X, G = prep.gates.shape
+        c4 = self.size
+        x = prep.gates + F.linear(vector, self.w_vector).view(X, 2, G).transpose(0, 1)  # (N,2,X,4c)
+        h = x.new_zeros(2, X, c4)
+        c = x.new_zeros(2, X, c4)
+        outs = []
+        for step in range(N):
+            g = torch.baddbmm(x[step], h, self.w_hidden)  # (2,X,4c)
+            i, f, o = torch.sigmoid(g[..., : 3 * c4]).chunk(3, dim=-1)
+            c = torch.addcmul(f * c, i, torch.tanh(g[..., 3 * c4:]))
+            h = o * torch.tanh(c)
+            outs.append(h)
+        out = torch.stack(outs, dim=2)  # (2,X,N,c)
+        backward = out[1].gather(1, prep.reverse[:, :, None].expand(X, N, c4))
+        return torch.cat([out[0], backward], dim=-1) * prep.mask[:, :, None]
+
+
+@dataclass
+class PreparedStates:
+    """The token states of one decoding, with their part of the BiLSTM's input gates computed."""
+
+    states: torch.Tensor  # (X,N,I)
+    mask: torch.Tensor  # (X,N)
+    gates: torch.Tensor  # (N,2,X,4c); the backward direction's rows reversed
+    reverse: torch.Tensor  # (X,N): the row-wise reversal of the real words
+
+    def rows(self, index) -> "PreparedStates":
+        """The same for the rows ``index`` (e.g. each task's instruction), without recomputing anything."""
+        return PreparedStates(self.states[index], self.mask[index], self.gates[:, :, index], self.reverse[index])
+
+
 class SpanDetector(nn.Module):
     """BiLSTM over [token states; decoder hidden] -> log p(start), log p(end), type, and the span's vector."""
 
     def __init__(self, in_dim: int, hidden: int, n_types: int, type_dim: int, dropout: float):
         super().__init__()
-        self.lstm = nn.LSTM(in_dim + hidden, hidden // 2, batch_first=True, bidirectional=True)
+        self.lstm = BiLSTM(in_dim, hidden, hidden // 2)
         width = 2 * (hidden // 2)
-        self.start = nn.Linear(width, 1)
-        self.end = nn.Linear(width, 1)
+        self.boundaries = nn.Linear(width, 2)  # start and end scores
         self.classify = nn.Linear(2 * width + hidden, n_types)
         self.type_embedding = nn.Embedding(n_types, type_dim)
         self.dropout = nn.Dropout(dropout)
         self.out_dim = 2 * width + type_dim
 
-    def forward(self, states, hidden, mask, lengths):
-        # states (X,N,I); hidden (X,D); mask (X,N); lengths (X,) on CPU
-        X, N, _ = states.shape
-        x = torch.cat([states, hidden[:, None, :].expand(X, N, hidden.size(-1))], dim=-1)  # (X,N,I+D)
-        # Packing keeps padding out of the backward direction: a padded word never changes a real one.
-        packed = pack_padded_sequence(x, lengths, batch_first=True, enforce_sorted=False)
-        out, _ = self.lstm(packed)
-        out, _ = pad_packed_sequence(out, batch_first=True, total_length=N)  # (X,N,W)
-        out = self.dropout(out)
-        start = F.log_softmax(self.start(out).squeeze(-1).masked_fill(~mask, NEG), dim=-1)  # (X,N)
-        end = F.log_softmax(self.end(out).squeeze(-1).masked_fill(~mask, NEG), dim=-1)  # (X,N)
+    def prepare(self, states, mask) -> PreparedStates:
+        return self.lstm.prepare(states, mask)
+
+    def forward(self, prep: PreparedStates, hidden):
+        # prep: the token states of X rows, from prepare(); hidden (X,D)
+        mask = prep.mask
+        out = self.dropout(self.lstm(prep, hidden))  # (X,N,W)
+        scores = self.boundaries(out).transpose(1, 2).masked_fill(~mask[:, None, :], NEG)  # (X,2,N)
+        boundaries = F.log_softmax(scores, dim=-1)  # (X,2,N): log p(start), log p(end)
         # Span vector from the normalised scores (Nayak & Ng 2020): expected start and end states.
-        u = torch.cat([torch.bmm(start.exp()[:, None, :], out).squeeze(1),
-                       torch.bmm(end.exp()[:, None, :], out).squeeze(1)], dim=-1)  # (X,2W)
+        u = torch.bmm(boundaries.exp(), out).flatten(1)  # (X,2,W) -> (X,2W)
+        start, end = boundaries.unbind(1)  # (X,N) each
         type_logp = F.log_softmax(self.classify(torch.cat([u, hidden], dim=-1)), dim=-1)  # (X,C)
         type_vec = type_logp.exp() @ self.type_embedding.weight  # (X,E): soft type embedding
         return start, end, type_logp, torch.cat([u, type_vec], dim=-1)  # ..., (X,2W+E)
@@ -148,17 +210,18 @@ class TagE(nn.Module):
             return h
         return torch.cat([h, F.softmax(ground_logits, dim=-1)], dim=-1)  # (B,N,H+K)
 
-    def decode_tasks(self, h, mask, lengths, steps: int, greedy: bool = False) -> Steps:
+    def decode_tasks(self, h, mask, steps: int, greedy: bool = False) -> Steps:
         B, D = h.size(0), self.cfg.hidden
         state = (h.new_zeros(B, D), h.new_zeros(B, D))
         previous = h.new_zeros(B, self.task_spans.out_dim)  # Σ b_j so far (b_0 = 0)
         keys = self.task_attention.key(h)  # (B,N,att)
+        prep = self.task_spans.prepare(h, mask)
         done = torch.zeros(B, dtype=torch.bool, device=h.device)
         outs = []
         for _ in range(steps):
             context = self.task_attention(state[0], keys, h, mask)  # (B,H)
             state = self.task_cell(torch.cat([context, previous], dim=-1), state)  # (B,D) x2
-            start, end, type_logp, vec = self.task_spans(h, state[0], mask, lengths)
+            start, end, type_logp, vec = self.task_spans(prep, state[0])
             previous = previous + vec
             outs.append((start, end, type_logp, state[0]))
             if greedy:
@@ -167,18 +230,21 @@ class TagE(nn.Module):
                     break
         return _stack(outs)
 
-    def decode_arguments(self, states, mask, lengths, task_hidden, steps: int, greedy: bool = False) -> Steps:
-        # states (M,N,I): token states of each task's instruction; task_hidden (M,D)
-        M, D = states.size(0), self.cfg.hidden
+    def decode_arguments(self, states, mask, rows, task_hidden, steps: int, greedy: bool = False) -> Steps:
+        # states (B,N,I): token states of the instructions; rows (M,): each task's instruction; task_hidden (M,D)
+        M, D = rows.numel(), self.cfg.hidden
         state = (states.new_zeros(M, D), states.new_zeros(M, D))
         previous = states.new_zeros(M, self.arg_spans.out_dim)  # Σ c_jk so far
-        keys = self.arg_attention.key(states)
+        # Per instruction, not per task: the projections are shared by all tasks of one instruction.
+        keys = self.arg_attention.key(states)[rows]  # (M,N,att)
+        prep = self.arg_spans.prepare(states, mask).rows(rows)
+        states, mask = prep.states, prep.mask  # (M,N,I), (M,N)
         done = torch.zeros(M, dtype=torch.bool, device=states.device)
         outs = []
         for _ in range(steps):
             context = self.arg_attention(torch.cat([state[0], task_hidden], dim=-1), keys, states, mask)
             state = self.arg_cell(torch.cat([task_hidden, context, previous], dim=-1), state)
-            start, end, type_logp, vec = self.arg_spans(states, state[0], mask, lengths)
+            start, end, type_logp, vec = self.arg_spans(prep, state[0])
             previous = previous + vec
             outs.append((start, end, type_logp, state[0]))
             if greedy:
@@ -191,19 +257,18 @@ class TagE(nn.Module):
     def forward(self, batch: Batch) -> dict[str, torch.Tensor]:
         """The joint loss: task + argument + grounding NLL, each a mean over its real steps / words."""
         h, ground = self.encode(batch)
-        mask, lengths = batch.word_mask, batch.lengths
+        mask = batch.word_mask
         loss_g = _nll(F.log_softmax(ground, -1), batch.tags, mask) / mask.sum()
 
         T, A = batch.task_start.size(1), batch.arg_start.size(2)
-        t = self.decode_tasks(h, mask, lengths, T)
+        t = self.decode_tasks(h, mask, T)
         loss_t = (_nll(t.type, batch.task_type, batch.task_step)
                   + _nll(t.start, batch.task_start, batch.task_span)
                   + _nll(t.end, batch.task_end, batch.task_span)) / batch.task_step.sum()
 
         bi, ji = batch.task_span.nonzero(as_tuple=True)  # the M real tasks of the batch
         if bi.numel():
-            a = self.decode_arguments(self.argument_states(h, ground)[bi], mask[bi], lengths[bi.cpu()],
-                                      t.hidden[bi, ji], A)
+            a = self.decode_arguments(self.argument_states(h, ground), mask, bi, t.hidden[bi, ji], A)
             step, span = batch.arg_step[bi, ji], batch.arg_span[bi, ji]  # (M,A)
             loss_a = (_nll(a.type, batch.arg_type[bi, ji], step)
                       + _nll(a.start, batch.arg_start[bi, ji], span)
@@ -218,8 +283,8 @@ class TagE(nn.Module):
     def parse(self, batch: Batch) -> list[dict]:
         """Greedy decoding; per example {"tasks": [(start, end, type, [(start, end, type), ...])], "tags": [...]}."""
         h, ground = self.encode(batch)
-        mask, lengths = batch.word_mask, batch.lengths
-        t = self.decode_tasks(h, mask, lengths, self.cfg.max_tasks, greedy=True)
+        mask = batch.word_mask
+        t = self.decode_tasks(h, mask, self.cfg.max_tasks, greedy=True)
         B, Tn, N = t.start.shape
         t_type = t.type.argmax(-1)  # (B,Tn)
         t_alive = (t_type != 0).long().cumprod(-1).bool()  # steps before the first EOS
@@ -229,8 +294,8 @@ class TagE(nn.Module):
         bi, ji = t_alive.nonzero(as_tuple=True)
         args: list[list] = [[] for _ in range(bi.numel())]
         if bi.numel():
-            a = self.decode_arguments(self.argument_states(h, ground)[bi], mask[bi], lengths[bi.cpu()],
-                                      t.hidden[bi, ji], self.cfg.max_arguments, greedy=True)
+            a = self.decode_arguments(self.argument_states(h, ground), mask, bi, t.hidden[bi, ji],
+                                      self.cfg.max_arguments, greedy=True)
             M, An, _ = a.start.shape
             a_type = a.type.argmax(-1)
             a_alive = (a_type != 0).long().cumprod(-1).bool()
@@ -241,7 +306,7 @@ class TagE(nn.Module):
 
         # Assembling Python results (not part of the batched computation).
         tags = ground.argmax(-1).tolist()
-        out = [{"tasks": [], "tags": tags[b][: int(lengths[b])]} for b in range(B)]
+        out = [{"tasks": [], "tags": tags[b][: int(batch.lengths[b])]} for b in range(B)]
         t_s, t_e, t_type = t_s.tolist(), t_e.tolist(), t_type.tolist()
         for m, (b, j) in enumerate(zip(bi.tolist(), ji.tolist())):
             out[b]["tasks"].append((t_s[b][j], t_e[b][j], t_type[b][j], args[m]))

@@ -6,7 +6,6 @@ grounding head). Modifiers are outside the model's scope: predictions have none 
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -44,14 +43,28 @@ def to_instruction(pred: dict, labels: Labels, *, id: str, text: str, tokens: Se
                        grounding=(GroundingLayer(vocabulary=labels.vocabulary, tags=tuple(tags)),))
 
 
-@contextlib.contextmanager
-def _native_kernels():
-    previous = torch.backends.mkldnn.enabled
-    torch.backends.mkldnn.enabled = False
+PRECISIONS = ("auto", "float32", "bfloat16")
+
+
+def native_bfloat16() -> bool:
+    """Whether this CPU multiplies bfloat16 natively (AMX or AVX-512 BF16), through oneDNN."""
     try:
-        yield
-    finally:
-        torch.backends.mkldnn.enabled = previous
+        return torch.backends.mkldnn.is_available() and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):
+        return False
+
+
+def encoder_dtype(precision: str) -> torch.dtype:
+    """The dtype the encoder runs in at inference; the decoders always run in float32.
+
+    ``auto`` is bfloat16 where the CPU has native bfloat16 arithmetic (the encoder is most of the work and,
+    at batch 1, bound by reading its weights: half the bytes), else float32. benchmarks/RESULTS.md gives
+    the speed and the test F1 of both."""
+    if precision not in PRECISIONS:
+        raise InputError(f"unknown precision {precision!r}", fix="use " + ", ".join(PRECISIONS))
+    if precision == "auto":
+        return torch.bfloat16 if native_bfloat16() else torch.float32
+    return getattr(torch, precision)
 
 
 class Parser:
@@ -59,20 +72,26 @@ class Parser:
         self.model, self.tokenizer, self.cfg, self.labels, self.name = model, tokenizer, cfg, labels, name
 
     @classmethod
-    def from_pretrained(cls, folder: str | Path, threads: int | None = None) -> "Parser":
+    def from_pretrained(cls, folder: str | Path, threads: int | None = None, precision: str = "auto") -> "Parser":
+        """A parser for a trained model folder. ``threads``: torch CPU threads (None or 0: torch's default,
+        one per core); ``precision``: of the encoder, see :func:`encoder_dtype`."""
         from .checkpoint import load_model
 
+        dtype = encoder_dtype(precision)
         if threads:
             torch.set_num_threads(threads)
         model, tokenizer, cfg, labels = load_model(folder)
+        model.encoder.bert.to(dtype)
         return cls(model, tokenizer, cfg, labels, name=f"tage-model:{Path(folder).name}")
+
+    @property
+    def encoder_dtype(self) -> torch.dtype:
+        return next(self.model.encoder.bert.parameters()).dtype
 
     def _run(self, examples: list[Example]) -> list[dict]:
         batch = collate(examples, self.tokenizer, self.cfg.encoder.pooling, self.cfg.encoder.max_subwords)
-        # oneDNN's LSTM kernels carry a fixed cost per call that dominates these small decoder LSTMs on CPU
-        # (measured about 2x slower than the native kernels), so inference runs the native ones.
-        with torch.inference_mode(), _native_kernels():
-            return self.model.parse(batch)
+        with torch.inference_mode():
+            return self.model.parse(batch.to(next(self.model.parameters()).device))
 
     def parse(self, text: str, id: str = "input") -> Instruction:
         return self.parse_many([text], ids=[id])[0]

@@ -126,7 +126,8 @@ def train(cfg: Config, log=None) -> TrainResult:
     rank, world, device = _setup_distributed()
     main = rank == 0
     log = log or (lambda s: print(s, file=sys.stderr)) if main else (lambda s: None)
-    torch.set_num_threads(max(1, t.threads))
+    if t.threads:
+        torch.set_num_threads(t.threads)
     seed_everything(t.seed)
     out = Path(t.out)
 

@@ -11,7 +11,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 pytest.importorskip("transformers")
-torch.set_num_threads(1)  # two OpenMP threads on a shared 2-core machine are much slower for these small ops
+torch.set_num_threads(1)  # these tiny models gain nothing from more threads, and CI machines are shared
 
 from tage_data.corpus import read_instructions, write_corpus, write_jsonl  # noqa: E402
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Task  # noqa: E402
@@ -218,9 +218,13 @@ def test_predict_and_evaluate_cli_with_a_model(tmp_path):
     gold = tmp_path / "gold.jsonl"
     write_jsonl(gold, SAMPLES)
     ev = _cli("evaluate", "--gold", str(gold), "--model", str(tmp_path / "m"), "--json",
-              "--save-predictions", str(tmp_path / "p.jsonl"))
+              "--save-predictions", str(tmp_path / "p.jsonl"), "--precision", "float32")
     assert ev.returncode == 0, ev.stderr
-    assert len(read_instructions(tmp_path / "p.jsonl")) == 10 and "f1_grounded" in json.loads(ev.stdout)
+    report = json.loads(ev.stdout)
+    assert len(read_instructions(tmp_path / "p.jsonl")) == 10 and "f1_grounded" in report
+    assert report["model"] == {"folder": str(tmp_path / "m"), "encoder_dtype": "float32"}
+    bad = _cli("predict", "turn left", "-m", str(tmp_path / "m"), "--precision", "half")
+    assert bad.returncode == 2 and "unknown precision 'half'" in bad.stderr
     from tage_data.errors import InputError
 
     with pytest.raises(InputError, match="not a tagE model folder"):
@@ -271,3 +275,88 @@ def test_best_spans_is_the_best_ordered_pair():
         assert s <= e < n and abs(float(start[0, s] + end[0, e]) - best[0]) < 1e-6
 
     check()
+
+
+def _bilstm_from(lstm, token_dim: int):
+    """Our BiLSTM holding the weights of an nn.LSTM (gates reordered from (i, f, g, o) to (i, f, o, g))."""
+    from tage_model.model import BiLSTM
+
+    c = lstm.hidden_size
+    ours = BiLSTM(token_dim, lstm.input_size - token_dim, c)
+    order = torch.cat([torch.arange(2 * c), torch.arange(3 * c, 4 * c), torch.arange(2 * c, 3 * c)])
+    with torch.no_grad():
+        w_ih = torch.cat([lstm.weight_ih_l0[order], lstm.weight_ih_l0_reverse[order]])
+        ours.w_token.copy_(w_ih[:, :token_dim])
+        ours.w_vector.copy_(w_ih[:, token_dim:])
+        ours.bias.copy_(torch.cat([(lstm.bias_ih_l0 + lstm.bias_hh_l0)[order],
+                                   (lstm.bias_ih_l0_reverse + lstm.bias_hh_l0_reverse)[order]]))
+        ours.w_hidden.copy_(torch.stack([lstm.weight_hh_l0[order].t(), lstm.weight_hh_l0_reverse[order].t()]))
+    return ours
+
+
+def test_bilstm_is_nn_lstm_over_the_packed_sequence():
+    """The span detectors' BiLSTM computes what nn.LSTM computes over [tokens; vector], padding packed away."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from torch.nn.utils.rnn import pack_padded_sequence, pad_packed_sequence
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.lists(st.integers(1, 9), min_size=1, max_size=5), st.integers(0, 10_000))
+    def check(lengths, seed):
+        g = torch.Generator().manual_seed(seed)
+        torch.manual_seed(seed)
+        I, V, c = 6, 5, 4
+        lstm = torch.nn.LSTM(I + V, c, batch_first=True, bidirectional=True)
+        ours = _bilstm_from(lstm, I)
+        X, N = len(lengths), max(lengths) + 1  # at least one padded position everywhere
+        states = torch.randn(X, N, I, generator=g, requires_grad=True)
+        vector = torch.randn(X, V, generator=g, requires_grad=True)
+        L = torch.tensor(lengths)
+        mask = torch.arange(N)[None] < L[:, None]
+        x = torch.cat([states, vector[:, None].expand(X, N, V)], dim=-1)
+        packed, _ = lstm(pack_padded_sequence(x, L, batch_first=True, enforce_sorted=False))
+        ref, _ = pad_packed_sequence(packed, batch_first=True, total_length=N)
+        got = ours(ours.prepare(states, mask), vector)
+        assert torch.allclose(got, ref, atol=1e-5)
+        # ... and so do the gradients of the inputs, through the real positions
+        weights = torch.randn(X, N, 2 * c, generator=g)
+        g_ref = torch.autograd.grad((ref * weights).sum(), (states, vector))
+        g_got = torch.autograd.grad((got * weights).sum(), (states, vector))
+        for a, b in zip(g_ref, g_got):
+            assert torch.allclose(a, b, atol=1e-5)
+
+    check()
+
+
+def test_a_checkpoint_of_another_layout_is_refused_clearly(tmp_path):
+    from safetensors.torch import load_file, save_file
+
+    from tage_data.errors import InputError
+
+    cfg = tiny_config()
+    model, tok, labels = _tiny_model(cfg)
+    save_model(tmp_path / "m", model, cfg, labels, tok)
+    weights = load_file(str(tmp_path / "m" / "model.safetensors"))
+    weights["task_spans.start.weight"] = weights.pop("task_spans.boundaries.weight")[:1]
+    save_file(weights, str(tmp_path / "m" / "model.safetensors"))
+    with pytest.raises(InputError, match="missing: task_spans.boundaries.weight; not in this model: task_spans.start"):
+        load_model(tmp_path / "m")
+
+
+def test_parser_in_bfloat16_parses_like_float32(tmp_path):
+    from tage_data.errors import InputError
+    from tage_model.predict import encoder_dtype
+
+    model, tok, cfg, labels, _ = _overfit("tage")
+    save_model(tmp_path / "m", model, cfg, labels, tok)
+    exact = Parser.from_pretrained(tmp_path / "m", precision="float32")
+    half = Parser.from_pretrained(tmp_path / "m", precision="bfloat16")
+    assert half.model.encoder.bert.embeddings.word_embeddings.weight.dtype == torch.bfloat16
+    assert exact.model.encoder.bert.embeddings.word_embeddings.weight.dtype == torch.float32
+    assert half.model.task_spans.lstm.w_hidden.dtype == torch.float32  # the decoders stay in float32
+    assert _exact(exact.parse_instructions(SAMPLES), SAMPLES)
+    # An overfitted model's margins are wide: bfloat16 rounding of the encoder does not change a parse.
+    assert _exact(half.parse_instructions(SAMPLES), SAMPLES)
+    assert encoder_dtype("auto") in (torch.float32, torch.bfloat16)
+    with pytest.raises(InputError, match="unknown precision"):
+        encoder_dtype("float8")

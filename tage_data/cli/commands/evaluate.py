@@ -24,7 +24,8 @@ def evaluate(
     per_type: Annotated[bool, typer.Option(help="Show per task / argument type tables.")] = True,
     confusion_png: Annotated[Path | None, typer.Option("--confusion-png", help="Also write the task-type confusion matrix as PNG.")] = None,
     save_predictions: Annotated[Path | None, typer.Option(help="With --model: write the predictions (.jsonl).")] = None,
-    threads: Annotated[int, typer.Option(help="With --model: CPU threads.")] = 1,
+    threads: Annotated[int, typer.Option(help="With --model: CPU threads (0: torch's default, one per core).")] = 0,
+    precision: Annotated[str, typer.Option(help="With --model: encoder precision, auto, float32 or bfloat16 (see `tage predict --help`).")] = "auto",
 ) -> None:
     """Score predictions against gold. Give --pred FILE, or --model DIR to run a model on the gold texts."""
     from tage_model import evaluate as ev
@@ -32,8 +33,9 @@ def evaluate(
     if (pred is None) == (model is None):
         msg.fail("give exactly one of --pred FILE and --model DIR")
     gold_list = ev.load_gold(gold, split)
+    run = None
     if model is not None:
-        rows = _model_rows(model, gold_list, vocabulary, save_predictions, threads)
+        rows, run = _model_rows(model, gold_list, vocabulary, save_predictions, threads, precision)
     else:
         rows = ev.prediction_rows(gold_list, pred, vocabulary)
     scores = ev.evaluate_rows(gold_list, rows, vocabulary)
@@ -41,18 +43,23 @@ def evaluate(
         ev.confusion_png(scores, confusion_png)
         msg.good(f"confusion matrix written to {confusion_png}")
     if as_json:
-        sys.stdout.write(json.dumps(scores.as_dict(), indent=2) + "\n")
+        report = scores.as_dict()
+        if run is not None:
+            report["model"] = run
+        sys.stdout.write(json.dumps(report, indent=2) + "\n")
     else:
         ev.render(scores, msg.console, per_type=per_type)
 
 
-def _model_rows(model: Path, gold_list, vocabulary: str, save: Path | None, threads: int):
+def _model_rows(model: Path, gold_list, vocabulary: str, save: Path | None, threads: int, precision: str):
     from tage_data.corpus import write_jsonl
     from tage_model.predict import Parser
     from tage_model.scoring import row_from_instruction
 
-    preds = Parser.from_pretrained(model, threads=threads).parse_instructions(gold_list)
+    parser = Parser.from_pretrained(model, threads=threads, precision=precision)
+    preds = parser.parse_instructions(gold_list)
     if save:
         write_jsonl(save, preds)
         msg.good(f"{len(preds)} predictions written to {save}")
-    return [row_from_instruction(p, vocabulary) for p in preds]
+    run = {"folder": str(model), "encoder_dtype": str(parser.encoder_dtype).removeprefix("torch.")}
+    return [row_from_instruction(p, vocabulary) for p in preds], run

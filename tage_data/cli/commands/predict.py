@@ -20,7 +20,8 @@ def predict(
     file: Annotated[Path | None, typer.Option("--file", "-f", help="A text file, one instruction a line.")] = None,
     format: Annotated[str, typer.Option("--format", help="tree, json (one object per instruction) or jsonl (canonical).")] = "tree",
     output: Annotated[Path | None, typer.Option("--output", "-o", help="Write canonical JSON Lines here (atomically).")] = None,
-    threads: Annotated[int, typer.Option(help="CPU threads.")] = 1,
+    threads: Annotated[int, typer.Option(help="CPU threads (0: torch's default, one per core).")] = 0,
+    precision: Annotated[str, typer.Option(help="Encoder precision: auto (bfloat16 where the CPU has it natively), float32 or bfloat16.")] = "auto",
 ) -> None:
     """Print the tasks, arguments and grounding the model finds. Modifiers are not predicted."""
     if format not in ("tree", "json", "jsonl"):
@@ -38,7 +39,7 @@ def predict(
     from tage_data.corpus import dump_instruction, write_jsonl
     from tage_model.predict import Parser
 
-    preds = Parser.from_pretrained(model, threads=threads).parse_many(items)
+    preds = Parser.from_pretrained(model, threads=threads, precision=precision).parse_many(items)
     if output is not None:
         write_jsonl(output, preds)
         msg.good(f"{len(preds)} instructions written to {output}")
