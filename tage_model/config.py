@@ -51,7 +51,7 @@ class TrainConfig:
     epochs: int = 100
     patience: int = 20  # early stopping: epochs without a better dev score
     select_on: str = "f1"  # dev score that picks the best checkpoint: "f1" or "f1_grounded"
-    max_minutes: float | None = None  # stop after this wall time (the epoch in progress finishes)
+    max_minutes: float | None = None  # stop after this wall time (checked after every step; a dev evaluation follows)
     max_steps: int | None = None  # stop after this many optimiser steps (tests, smoke runs)
     threads: int = 0  # torch CPU threads; 0: torch's default (one per core, or OMP_NUM_THREADS; 1 under torchrun)
     grad_clip: float = 1.0

@@ -66,8 +66,9 @@ class BiLSTM(nn.Module):
     token part of the input gates is computed once per decoding (:meth:`prepare`), and each step adds the
     vector's part and runs the recurrences of both directions together, one batched matrix product per word.
     This is the arithmetic of nn.LSTM over a packed sequence (tests/test_model.py checks it against nn.LSTM),
-    about twice as fast on CPU: nn.LSTM would redo the whole input projection at every decoding step and run
-    the two directions one after the other. Gate order (i, f, o, g); index 0 forward, 1 backward.
+    about twice as fast in isolation on our CPU (the whole parser: 1.3x batched): nn.LSTM would redo the
+    whole input projection at every decoding step and run the two directions one after the other.
+    Gate order (i, f, o, g); index 0 forward, 1 backward; c below is ``size``.
     """
 
     def __init__(self, token_dim: int, vector_dim: int, size: int):
@@ -95,19 +96,19 @@ class BiLSTM(nn.Module):
     def forward(self, prep: "PreparedStates", vector):
         # vector (X,V) -> outputs (X,N,2c), zero at padding (as pad_packed_sequence leaves them)
         N, _, X, G = prep.gates.shape
-        c4 = self.size
+        size = self.size
         x = prep.gates + F.linear(vector, self.w_vector).view(X, 2, G).transpose(0, 1)  # (N,2,X,4c)
-        h = x.new_zeros(2, X, c4)
-        c = x.new_zeros(2, X, c4)
+        h = x.new_zeros(2, X, size)
+        c = x.new_zeros(2, X, size)
         outs = []
         for step in range(N):
             g = torch.baddbmm(x[step], h, self.w_hidden)  # (2,X,4c)
-            i, f, o = torch.sigmoid(g[..., : 3 * c4]).chunk(3, dim=-1)
-            c = torch.addcmul(f * c, i, torch.tanh(g[..., 3 * c4:]))
+            i, f, o = torch.sigmoid(g[..., : 3 * size]).chunk(3, dim=-1)
+            c = torch.addcmul(f * c, i, torch.tanh(g[..., 3 * size:]))
             h = o * torch.tanh(c)
             outs.append(h)
         out = torch.stack(outs, dim=2)  # (2,X,N,c)
-        backward = out[1].gather(1, prep.reverse[:, :, None].expand(X, N, c4))
+        backward = out[1].gather(1, prep.reverse[:, :, None].expand(X, N, size))
         return torch.cat([out[0], backward], dim=-1) * prep.mask[:, :, None]
 
 
