@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..corpus import iter_lines
 from ..errors import InputError
 from ..model import Instruction, Provenance, Status
 
@@ -206,33 +207,26 @@ def _str_or_none(value: Any) -> str | None:
 def read_annotations_jsonl(path: Path) -> Iterator[Trial]:
     """Stream the trials of ``annotations.jsonl`` (one trial per line; layout in corpora/alfred/SOURCE.md)."""
     path = Path(path)
-    try:
-        fh = open(path, "rb")
-    except OSError as e:
-        raise InputError(f"cannot read: {e.strerror}", file=str(path)) from None
-    with fh:
-        for lineno, line in enumerate(fh, 1):
-            if not line.strip():
-                continue
-            try:
-                rec = json.loads(line)
-            except (json.JSONDecodeError, UnicodeDecodeError) as e:
-                why = e.msg if isinstance(e, json.JSONDecodeError) else "not UTF-8"
-                raise InputError(f"invalid JSON: {why}", file=str(path), line=lineno,
-                                 fix="each line must be one JSON object describing a trial") from None
-            if not isinstance(rec, dict):
-                raise InputError("line is not a JSON object", file=str(path), line=lineno)
-            for key in ("split", "trial"):
-                if not isinstance(rec.get(key), str) or not rec[key]:
-                    raise InputError(f"{key!r} is missing or not a string", file=str(path), line=lineno,
-                                     fix="every line needs split, trial and anns (see SOURCE.md)")
-            anns = _check_anns(rec.get("anns"), str(path), lineno, "anns")
-            scene = rec.get("scene") if isinstance(rec.get("scene"), dict) else {}
-            yield Trial(split=rec["split"], task=_str_or_none(rec.get("task")), trial=rec["trial"],
-                        task_type=_str_or_none(rec.get("task_type")), file=path.name, line=lineno, anns=anns,
-                        floor_plan=_str_or_none(scene.get("floor_plan")),
-                        scene_num=scene.get("scene_num") if isinstance(scene.get("scene_num"), int) else None,
-                        pddl_params=rec.get("pddl_params") if isinstance(rec.get("pddl_params"), dict) else None)
+    for lineno, line in iter_lines(path):
+        try:
+            rec = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            why = e.msg if isinstance(e, json.JSONDecodeError) else "not UTF-8"
+            raise InputError(f"invalid JSON: {why}", file=str(path), line=lineno,
+                             fix="each line must be one JSON object describing a trial") from None
+        if not isinstance(rec, dict):
+            raise InputError("line is not a JSON object", file=str(path), line=lineno)
+        for key in ("split", "trial"):
+            if not isinstance(rec.get(key), str) or not rec[key]:
+                raise InputError(f"{key!r} is missing or not a string", file=str(path), line=lineno,
+                                 fix="every line needs split, trial and anns (see SOURCE.md)")
+        anns = _check_anns(rec.get("anns"), str(path), lineno, "anns")
+        scene = rec.get("scene") if isinstance(rec.get("scene"), dict) else {}
+        yield Trial(split=rec["split"], task=_str_or_none(rec.get("task")), trial=rec["trial"],
+                    task_type=_str_or_none(rec.get("task_type")), file=path.name, line=lineno, anns=anns,
+                    floor_plan=_str_or_none(scene.get("floor_plan")),
+                    scene_num=scene.get("scene_num") if isinstance(scene.get("scene_num"), int) else None,
+                    pddl_params=rec.get("pddl_params") if isinstance(rec.get("pddl_params"), dict) else None)
 
 
 def iter_trials(path: Path | str) -> Iterator[Trial]:
