@@ -48,6 +48,10 @@ class TrainConfig:
     lr: float = 1e-4  # the paper's; used for the encoder, and for the heads unless head_lr is set
     head_lr: float | None = None
     weight_decay: float = 0.01
+    # "constant" (the paper) or "linear": warm up over warmup_steps, then decay linearly to 0 at the last step
+    # of the last epoch (epochs x batches per epoch). The rate follows the step count, so resuming keeps it.
+    schedule: str = "constant"
+    warmup_steps: int = 0
     epochs: int = 100
     patience: int = 20  # early stopping: epochs without a better dev score
     select_on: str = "f1"  # dev score that picks the best checkpoint: "f1" or "f1_grounded"
@@ -96,6 +100,15 @@ class Config:
         return self
 
 
+# Keys whose value is one of a few words: a typo is caught when the config is read, not an hour into a run.
+CHOICES = {
+    "encoder.pooling": ("first", "mean"),
+    "model.kind": ("tage", "bio"),
+    "train.select_on": ("f1", "f1_grounded"),
+    "train.schedule": ("constant", "linear"),
+}
+
+
 def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
     section, _, key = dotted.partition(".")
     part = getattr(cfg, section, None)
@@ -110,6 +123,8 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         value = float(value)
     if current is not None and value is not None and not isinstance(value, type(current)):
         raise InputError(f"{dotted} must be a {type(current).__name__}, not {value!r}", file=where)
+    if dotted in CHOICES and value not in CHOICES[dotted]:
+        raise InputError(f"{dotted} must be one of {', '.join(CHOICES[dotted])}, not {value!r}", file=where)
     setattr(part, key, value)
 
 

@@ -5,7 +5,7 @@
 Layout of ``train.out``::
 
     config.json   the resolved configuration          best/   the best model on dev (a model folder)
-    history.json  loss and dev scores per epoch       last/   the latest state, to resume from
+    history.json  loss, rates, dev scores per epoch   last/   the latest state, to resume from
 
 ``last/`` holds the model folder plus ``optimizer.safetensors`` and ``trainer.json`` (epoch, batch, step,
 best score, RNG state); running the same command again resumes from it. Shuffling uses a generator
@@ -77,6 +77,15 @@ def _optimizer(model, cfg: Config) -> torch.optim.AdamW:
                              weight_decay=cfg.train.weight_decay)
 
 
+def lr_factor(step: int, schedule: str, warmup: int, total: int) -> float:
+    """Multiplier of the configured learning rates for optimiser step ``step`` (0-based) of ``total``."""
+    if step < warmup:
+        return (step + 1) / warmup
+    if schedule == "constant":
+        return 1.0
+    return max(0.0, (total - step) / max(total - warmup, 1))
+
+
 def _save_optimizer(path: Path, opt: torch.optim.Optimizer) -> None:
     from safetensors.torch import save_file
 
@@ -145,6 +154,7 @@ def train(cfg: Config, log=None) -> TrainResult:
     tokenizer = load_tokenizer(cfg.encoder)
     model = build_model(cfg, load_encoder(cfg.encoder), labels).to(device)
     opt = _optimizer(model, cfg)
+    base_lrs = [g["lr"] for g in opt.param_groups]
     state = {"epoch": 0, "batch": 0, "step": 0, "best": -1.0, "best_epoch": -1, "bad_epochs": 0, "history": []}
 
     last = out / "last"
@@ -180,6 +190,7 @@ def train(cfg: Config, log=None) -> TrainResult:
         save_model(last, model, cfg, labels, tokenizer, extra=training_state)
 
     per_step = t.batch_size * world
+    total_steps = t.epochs * math.ceil(len(train_ex) / per_step)  # every epoch has this many batches
     start_time, stopped = time.monotonic(), "epochs"
     progress = _progress(main and t.progress)
     with progress:
@@ -202,6 +213,9 @@ def train(cfg: Config, log=None) -> TrainResult:
                 losses["loss"].backward()
                 if t.grad_clip:
                     torch.nn.utils.clip_grad_norm_(model.parameters(), t.grad_clip)
+                factor = lr_factor(state["step"], t.schedule, t.warmup_steps, total_steps)
+                for group, base in zip(opt.param_groups, base_lrs):
+                    group["lr"] = base * factor
                 opt.step()
                 state["step"] += 1
                 state["batch"] = b + 1
@@ -218,6 +232,7 @@ def train(cfg: Config, log=None) -> TrainResult:
             if main:
                 scores = _summary(evaluate_model(model, tokenizer, cfg, labels, dev_gold))
                 entry = {"epoch": epoch + 1, "step": state["step"], "loss": round(running / max(seen, 1), 4),
+                         "lr": [g["lr"] for g in opt.param_groups],  # encoder, heads: after the last step
                          "minutes": round((time.monotonic() - start_time) / 60, 2), "dev": scores}
                 state["history"].append(entry)
                 value = scores[t.select_on]

@@ -168,7 +168,9 @@ def test_training_is_deterministic_and_resumes_exactly(tmp_path):
     from tage_model.train import train
 
     corpus = _corpus(tmp_path)
-    common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.head_lr=1e-3"]
+    # The linear schedule makes every step's rate differ, so a resume that lost the step count would show.
+    common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.head_lr=1e-3",
+              "train.epochs=2", "train.schedule=linear", "train.warmup_steps=2"]
     train(tiny_config(*common, f"train.out={tmp_path / 'a'}", "train.max_steps=5"))
     train(tiny_config(*common, f"train.out={tmp_path / 'b'}", "train.max_steps=2"))
     r = train(tiny_config(*common, f"train.out={tmp_path / 'b'}", "train.max_steps=5"))  # resumes at step 2
@@ -240,10 +242,21 @@ def test_config_file_overrides_and_errors(tmp_path):
         load_config(None, ["train.learning_rate=1"])
     with pytest.raises(InputError, match="must be a int"):
         load_config(None, ["train.batch_size=big"])
+    with pytest.raises(InputError, match="train.schedule must be one of constant, linear, not 'cosine'"):
+        load_config(None, ["train.schedule=cosine"])
     bad = tmp_path / "c.toml"
     bad.write_text("[train\nlr=1")
     with pytest.raises(InputError, match="not valid TOML"):
         load_config(bad)
+
+
+def test_learning_rate_schedule():
+    from tage_model.train import lr_factor
+
+    linear = [lr_factor(s, "linear", 2, 6) for s in range(6)]
+    assert linear == pytest.approx([0.5, 1.0, 1.0, 0.75, 0.5, 0.25])
+    assert [lr_factor(s, "constant", 2, 6) for s in range(6)] == pytest.approx([0.5, 1, 1, 1, 1, 1])
+    assert lr_factor(3, "constant", 0, 6) == 1.0 and lr_factor(9, "linear", 0, 6) == 0.0
 
 
 def test_packaged_encoder_is_pinned(monkeypatch):
@@ -360,3 +373,4 @@ def test_parser_in_bfloat16_parses_like_float32(tmp_path):
     assert encoder_dtype("auto") in (torch.float32, torch.bfloat16)
     with pytest.raises(InputError, match="unknown precision"):
         encoder_dtype("float8")
+
