@@ -57,9 +57,9 @@ def native_bfloat16() -> bool:
 def encoder_dtype(precision: str) -> torch.dtype:
     """The dtype the encoder runs in at inference; the decoders always run in float32.
 
-    ``auto`` is bfloat16 where the CPU has native bfloat16 arithmetic (the encoder is most of the work and,
-    at batch 1, bound by reading its weights: half the bytes), else float32. benchmarks/RESULTS.md gives
-    the speed and the test F1 of both."""
+    ``auto`` is bfloat16 where the CPU has native bfloat16 arithmetic (the encoder is most of the work, and
+    its matrix products run on AMX there), else float32. benchmarks/RESULTS.md gives the speed and the test
+    F1 of both."""
     if precision not in PRECISIONS:
         raise InputError(f"unknown precision {precision!r}", fix="use " + ", ".join(PRECISIONS))
     if precision == "auto":
