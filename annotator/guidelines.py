@@ -8,7 +8,7 @@ import re
 from functools import cache
 from pathlib import Path
 
-DEFAULT = Path(__file__).resolve().parent.parent / "docs" / "annotation-guidelines.md"
+DEFAULT = Path(__file__).resolve().parent / "annotation-guidelines.md"  # package data, so a wheel has it
 
 
 def guidelines_path() -> Path:

@@ -139,7 +139,7 @@ def dump_instruction(instruction: Instruction) -> str:
 
 
 def _inventory_hashes() -> dict[str, str]:
-    from .inventory import schemas_dir
+    from .resources import schemas_dir
 
     root = schemas_dir() / "inventory"
     return {p.name: sha256_file(p) for p in sorted(root.glob("*.json"))}

@@ -1,25 +1,18 @@
 """The one place that knows the inventories: task, argument and modifier types, and detector vocabularies.
 
-They are data files under ``schemas/`` (``inventory/*.json`` and ``vocabularies/*.json``); set
-``TAGE_SCHEMAS`` to point at another folder.
+They are data files under ``schemas/`` (``inventory/*.json`` and ``vocabularies/*.json``), installed with the
+package (see :mod:`tage_data.resources`); set ``TAGE_SCHEMAS`` to point at another folder.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
 from .errors import InputError
-
-_REPO_SCHEMAS = Path(__file__).resolve().parent.parent / "schemas"
-
-
-def schemas_dir() -> Path:
-    env = os.environ.get("TAGE_SCHEMAS")
-    return Path(env) if env else _REPO_SCHEMAS
+from .resources import schemas_dir
 
 
 def _load_json(path: Path) -> dict:
@@ -27,7 +20,7 @@ def _load_json(path: Path) -> dict:
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError("inventory file not found", file=str(path),
-                         fix="set TAGE_SCHEMAS to the schemas/ folder of a tagE checkout") from None
+                         fix="reinstall tagE, or set TAGE_SCHEMAS to a folder with inventory/ and vocabularies/") from None
     except json.JSONDecodeError as e:
         raise InputError(f"invalid JSON: {e.msg}", file=str(path), line=e.lineno) from None
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .atomic import atomic_write
 from .corpus import Manifest
-from .inventory import schemas_dir
+from .resources import schemas_dir
 from .model import Instruction
 
 MODELS = {"instruction": Instruction, "manifest": Manifest}

@@ -15,8 +15,8 @@ from pathlib import Path
 
 from .atomic import atomic_write
 from .errors import InputError
+from .resources import recipes_dir
 
-RECIPES_DIR = Path(__file__).resolve().parent.parent / "corpora" / "recipes"
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,7 @@ class Recipe:
 
 
 def recipe_paths() -> list[Path]:
-    return sorted(Path(os.environ.get("TAGE_RECIPES", RECIPES_DIR)).glob("*.json"))
+    return sorted(recipes_dir().glob("*.json"))
 
 
 def load_recipe(name: str) -> Recipe:

@@ -32,7 +32,7 @@ def build_model(cfg: Config, bert, labels: Labels):
 
 def _inventory_hashes() -> dict[str, str]:
     from tage_data.corpus import sha256_file
-    from tage_data.inventory import schemas_dir
+    from tage_data.resources import schemas_dir
 
     return {p.name: sha256_file(p) for p in sorted((schemas_dir() / "inventory").glob("*.json"))}
 

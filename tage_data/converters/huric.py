@@ -26,7 +26,8 @@ from typing import Any
 from ..corpus import iter_instructions, write_corpus
 from ..errors import InputError
 from ..grounding import tags_from_chunks
-from ..inventory import load_vocabulary, schemas_dir
+from ..inventory import load_vocabulary
+from ..resources import schemas_dir
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Status, Task
 from .huric_readme import ReadmeTables, read_readme_tables
 from .huric_xml import Frame, FrameElement, HuricExample, HuricFileError, Token, read_hrc

@@ -1,3 +1,5 @@
+"""``tage annotate``: the annotator's command (registered under the ``tage.commands`` entry points)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -5,8 +7,9 @@ from typing import Annotated
 
 import typer
 
-from .. import msg
-from ..app import app
+from tage_data.cli import msg
+from tage_data.cli.app import app
+from tage_data.extras import require
 
 
 @app.command()
@@ -18,11 +21,9 @@ def annotate(
 ) -> None:
     """Label instructions in a keyboard-first terminal UI. Every change is journaled before it shows, so a
     crash loses at most the keystroke in flight; q saves and quits."""
-    try:
-        from annotator.app import run
-        from annotator.keys import load_keymap
-    except ImportError as e:  # textual is an optional dependency
-        msg.fail(f"the annotator needs Textual ({e.name} is missing)", fix="pip install 'tage[annotator]'")
+    require("annotator", "tage annotate")
+    from annotator.app import run
+    from annotator.keys import load_keymap
 
     state = run(corpus, save_to=save_to, annotator=annotator, keymap=load_keymap(keys))
     if state.store.dirty:

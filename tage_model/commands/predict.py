@@ -9,8 +9,9 @@ from typing import Annotated
 
 import typer
 
-from .. import msg
-from ..app import app
+from tage_data.cli import msg
+from tage_data.cli.app import app
+from tage_data.extras import require
 
 
 @app.command()
@@ -36,6 +37,7 @@ def predict(
     if not items:
         msg.fail("nothing to parse", fix='give instructions as arguments, or --file FILE')
 
+    require("model", "tage predict")
     from tage_data.corpus import dump_instruction, write_jsonl
     from tage_model.predict import Parser
 

@@ -7,8 +7,9 @@ from typing import Annotated
 
 import typer
 
-from .. import msg
-from ..app import app
+from tage_data.cli import msg
+from tage_data.cli.app import app
+from tage_data.extras import require
 
 
 @app.command(context_settings={"allow_extra_args": True})
@@ -17,6 +18,7 @@ def train(
     config: Annotated[Path | None, typer.Option("--config", "-c", help="TOML or JSON config (see tage_model/configs/).")] = None,
 ) -> None:
     """Train; resumes from <train.out>/last when it exists. Runs unchanged under torchrun (DDP)."""
+    require("model", "tage train")
     from tage_model.config import load_config
     from tage_model.train import train as run
 

@@ -1,0 +1,1 @@
+"""Data package: ``tage_data._schemas`` (see tage_data/resources.py). Holds JSON files only."""

@@ -1,0 +1,1 @@
+"""The model's ``tage`` commands (registered under the ``tage.commands`` entry points in pyproject.toml)."""
