@@ -138,7 +138,8 @@ def dump_instruction(instruction: Instruction) -> str:
     return instruction.model_dump_json(exclude_defaults=True)
 
 
-def _inventory_hashes() -> dict[str, str]:
+def inventory_hashes() -> dict[str, str]:
+    """sha256 of each inventory file, as a manifest or a model records what it was written against."""
     from .resources import schemas_dir
 
     root = schemas_dir() / "inventory"
@@ -188,7 +189,7 @@ def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, nam
         files = [CorpusFile(path=k, sha256=sha256_file(tmp / k), instructions=n, split=split_of[k])
                  for k, n in counts.items()]
         manifest = Manifest(name=name, files=files, vocabularies=sorted(vocabularies),
-                            inventories=_inventory_hashes(), **manifest_fields)
+                            inventories=inventory_hashes(), **manifest_fields)
         (tmp / MANIFEST).write_text(manifest.model_dump_json(indent=2) + "\n", encoding="utf-8")
     return manifest
 

@@ -6,23 +6,18 @@ package (see :mod:`tage_data.resources`); set ``TAGE_SCHEMAS`` to point at anoth
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
 
 from .errors import InputError
+from .jsonfile import load_json
 from .resources import schemas_dir
 
 
 def _load_json(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("inventory file not found", file=str(path),
-                         fix="reinstall tagE, or set TAGE_SCHEMAS to a folder with inventory/ and vocabularies/") from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"invalid JSON: {e.msg}", file=str(path), line=e.lineno) from None
+    return load_json(path, what="inventory file",
+                     fix="reinstall tagE, or set TAGE_SCHEMAS to a folder with inventory/ and vocabularies/")
 
 
 @dataclass(frozen=True)

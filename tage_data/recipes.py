@@ -7,7 +7,6 @@ and writes it atomically; nothing unverified is ever left at the destination.
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import urllib.request
 from dataclasses import dataclass, field
@@ -15,6 +14,7 @@ from pathlib import Path
 
 from .atomic import atomic_write
 from .errors import InputError
+from .jsonfile import load_json
 from .resources import recipes_dir
 
 
@@ -47,7 +47,7 @@ def recipe_paths() -> list[Path]:
 def load_recipe(name: str) -> Recipe:
     for p in recipe_paths():
         if p.stem == name:
-            d = json.loads(p.read_text(encoding="utf-8"))
+            d = load_json(p, what="recipe")
             files = tuple(RecipeFile(f["path"], f["sha256"], f.get("url"), f.get("bytes")) for f in d["files"])
             return Recipe(d["name"], d.get("description", ""), d.get("license", ""), d.get("citation", ""),
                           d.get("homepage", ""), files, d.get("upstream", ""), d.get("importer", ""),

@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 from tage_data.atomic import atomic_directory, atomic_write
+from tage_data.corpus import inventory_hashes
 from tage_data.errors import InputError
 
 from .config import Config
@@ -30,13 +31,6 @@ def build_model(cfg: Config, bert, labels: Labels):
     raise InputError(f"unknown model.kind {cfg.model.kind!r}", fix="use model.kind=tage or model.kind=bio")
 
 
-def _inventory_hashes() -> dict[str, str]:
-    from tage_data.corpus import sha256_file
-    from tage_data.resources import schemas_dir
-
-    return {p.name: sha256_file(p) for p in sorted((schemas_dir() / "inventory").glob("*.json"))}
-
-
 def save_model(folder: Path, model, cfg: Config, labels: Labels, tokenizer, metrics: dict | None = None,
                extra=None) -> None:
     """Write the model folder atomically (a crash never leaves half a checkpoint over a good one)."""
@@ -47,7 +41,7 @@ def save_model(folder: Path, model, cfg: Config, labels: Labels, tokenizer, metr
         save_file(state, str(tmp / "model.safetensors"), metadata={"format": "pt", "kind": cfg.model.kind})
         (tmp / "config.json").write_text(cfg.to_json(), encoding="utf-8")
         inv = json.loads(labels.to_json())
-        inv["inventory_sha256"] = _inventory_hashes()
+        inv["inventory_sha256"] = inventory_hashes()
         (tmp / "inventories.json").write_text(json.dumps(inv, indent=2) + "\n", encoding="utf-8")
         enc = tmp / "encoder"
         enc.mkdir()
