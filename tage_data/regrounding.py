@@ -33,6 +33,7 @@ from pathlib import Path
 from .errors import InputError
 from .grounding import Chunk, chunks, grounding_of, tags_from_chunks
 from .inventory import Vocabulary, load_vocabulary
+from .jsonfile import load_json
 from .model import GroundingLayer, Instruction, Span, Status
 
 # Argument types whose words name a thing a detector could see; without an old layer to say otherwise,
@@ -46,21 +47,22 @@ class Lemmatizer:
     """spaCy's English lookup lemmatiser on given words (no model download: spacy-lookups-data)."""
 
     def __init__(self) -> None:
+        from .extras import require
+
+        require("nlp", "tage ground (lemmatising argument words)")  # here, before any instruction is read
         self._cache: dict[str, str] = {}
 
     @cached_property
     def _pipe(self):
-        try:
-            import spacy
-        except ImportError:  # pragma: no cover - spaCy is a dependency
-            raise InputError("spaCy is not installed", fix="pip install spacy spacy-lookups-data") from None
+        import spacy
+
         nlp = spacy.blank("en")
         lemmatizer = nlp.add_pipe("lemmatizer", config={"mode": "lookup"})
         try:
             nlp.initialize()
         except (ValueError, OSError) as e:
             raise InputError(f"spaCy's lookup tables are missing ({e})",
-                             fix="pip install spacy-lookups-data") from None
+                             fix="pip install 'tage[nlp]' (it brings spacy-lookups-data)") from None
         return nlp, lemmatizer
 
     def lemmas(self, words: Iterable[str]) -> list[str]:
@@ -230,9 +232,7 @@ def check_vocabulary_file(vocabulary: Vocabulary) -> None:
     string "sofa" into the letters s, o, f, a.)"""
     if vocabulary.path is None:
         return
-    import json
-
-    data = json.loads(Path(vocabulary.path).read_text(encoding="utf-8"))
+    data = load_json(vocabulary.path, what="vocabulary file")
     for c in data.get("classes", ()):
         for key in ("lexicon", "maps_from"):
             value = c.get(key, [])

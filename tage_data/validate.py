@@ -7,7 +7,6 @@ checks across instructions (duplicates, conflicting annotations, test leakage).
 
 from __future__ import annotations
 
-import re
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -18,16 +17,10 @@ from .codecs.release_csv import CsvProblem, read_release_csv
 from .corpus import MANIFEST, corpus_files, iter_lines, load_manifest_or_none, parse_line, sha256_file
 from .errors import InputError
 from .findings import Finding
-from .inventory import Vocabulary, find_vocabulary, load_inventory, load_vocabulary
+from .inventory import DEFAULT_VOCABULARY, Vocabulary, find_vocabulary, load_inventory, load_vocabulary
 from .model import Instruction, Status
-from .release import analyse_row
-
-_PUNCT = re.compile(r"[^\w\s]")
-
-
-def normalise_text(text: str) -> str:
-    """The identity used for duplicate and leakage checks: case, whitespace and punctuation folded."""
-    return " ".join(_PUNCT.sub(" ", text.lower()).split())
+from .converters.release import analyse_row
+from .text import identity_key
 
 
 @dataclass
@@ -96,7 +89,7 @@ class _CrossChecks:
                 self.ids[h] = (fi, line)
         if not annotated:
             return out
-        key = hash(normalise_text(text))
+        key = hash(identity_key(text))  # the splitter's text groups use the same key
         seen = self.first.get(key)
         if seen is None:
             self.first[key] = (fi, line, split, annotation)
@@ -170,7 +163,7 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
     options = options or ValidationOptions()
     summary = summary if summary is not None else ValidationSummary()
     inv = load_inventory()
-    vocab = load_vocabulary("tage-release@1")
+    vocab = load_vocabulary(DEFAULT_VOCABULARY)  # the release CSV's grounding column
     cross = _CrossChecks(options.test_prefix)
 
     def emit(found: Iterable[Finding]) -> Iterator[Finding]:

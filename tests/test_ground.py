@@ -196,14 +196,14 @@ def test_cli_writes_corpus_and_report(tmp_path, vocab_path):
     write_corpus(src, [make("put the mug on the sofa", [(2, 2, "Theme"), (5, 5, "Goal")], old=[(2, 2, "cup")], id="a"),
                        make("go to the kitchen", [(3, 3, "Goal")], old=[(3, 3, "kitchen")], id="b")], name="tiny")
     out = tmp_path / "out"
-    r = cli("ground", str(src), "--vocab", vocab_path, "-o", str(out))
+    r = cli("ground", str(src), "--vocabulary", vocab_path, "-o", str(out))
     assert r.returncode == 0, r.stderr
     got = {i.id: i for i in read_instructions(out)}
     assert labels(got["a"]) == ["Mug", "Couch"] and got["b"].status == Status.needs_review
     lines = [json.loads(x) for x in (out / "grounding-report.jsonl").read_text().splitlines()]
     assert lines[0]["summary"]["needs_review"] == 1 and lines[1]["id"] == "b"
     assert "b: 'kitchen' ungrounded" in r.stderr
-    r = cli("ground", str(src), "--vocab", "no-such-vocab", "-o", str(tmp_path / "o2"))
+    r = cli("ground", str(src), "--vocab", "no-such-vocab", "-o", str(tmp_path / "o2"))  # the short alias
     assert r.returncode == 2 and "unknown detector vocabulary" in r.stderr and not (tmp_path / "o2").exists()
     r = cli("ground", str(src), "--vocab", vocab_path, "-o", str(src))
     assert r.returncode == 2 and "output is the input" in r.stderr
@@ -220,7 +220,7 @@ def test_shipped_vocabulary_is_well_formed():
 
 @pytest.mark.skipif(not (RELEASE / "data").is_dir(), reason="tagE release not in ../shared")
 def test_release_coverage_and_no_new_validation_errors(tmp_path):
-    from tage_data.release import import_release
+    from tage_data.converters.release import import_release
     from tage_data.validate import ValidationSummary, validate_paths
 
     imported = tmp_path / "release"

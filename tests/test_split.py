@@ -220,7 +220,8 @@ def test_spec_parsing():
     assert parse_split_spec("0.6,0.1,0.3", "x,y,z").names == ("x", "y", "z")
     assert sum(parse_split_spec("0.6,0.1,0.3").counts_for(1001)) == 1001
     for bad, names in [("0.6,0.1", None), ("0.5,0.5", "a,b,c"), ("a=0.5,0.5", None), ("0.5,x", None),
-                       ("0.5,0.5", "a,a"), ("1,2,3,4", None), ("0.5,0.5", "a,b/c")]:
+                       ("0.5,0.5", "a,a"), ("1,2,3,4", None), ("0.5,0.5", "a,b/c"), ("0.6,,0.4", None),
+                       ("0.6,0.4,", None), ("0.5,0.5", "a,,b"), ("0.5,0.3,0.2", "a,,b")]:
         with pytest.raises(TageError):
             parse_split_spec(bad, names)
     with pytest.raises(TageError):
@@ -303,7 +304,9 @@ def test_cli_bad_input_exits_2_with_a_clear_message(small_corpus, tmp_path, tage
         (["--ratios", "0.6,0.2,0.3"], "add up to"),
         (["--ratios", "100,100,50"], "300 instructions"),
         (["--max-overlap", "validation=0.5"], "not a split"),
-        (["--measure", "cosine"], "unknown --measure"),
+        (["--measure", "cosine"], "'type-coverage'"),  # typer checks the choice and lists them
+        (["--ratios", "0.6,,0.4"], "item 2 of 3 is empty"),
+        (["--names", "a,,b", "--ratios", "0.5,0.3,0.2"], "--names"),
         (["--stratify", "tasks,colour"], "unknown stratification"),
     ]
     for args, words in cases:
@@ -332,7 +335,7 @@ def test_cli_missed_ceiling_exits_1_and_says_by_how_much(small_corpus, tmp_path,
 def release_corpus(tmp_path_factory):
     if not (RELEASE / "data" / "train.csv").exists():
         pytest.skip("../shared/corpora/tage-release is absent")
-    from tage_data.release import import_release
+    from tage_data.converters.release import import_release
 
     out = tmp_path_factory.mktemp("release") / "corpus"
     import_release(RELEASE, out)

@@ -153,6 +153,10 @@ def test_cli_json_output_and_exit_codes(tmp_path, tage):
     assert r.code == 2 and "no such file" in r.err and "Traceback" not in r.err
     r = tage("validate", good, "--select", "ZZ9")
     assert r.code == 2 and "no finding code" in r.err
+    r = tage("validate", good, "--format", "xml")  # typer checks the choice and names the ones there are
+    assert r.code == 2 and "'json'" in r.err and "Traceback" not in r.err
+    r = tage("validate", good, "--select", "TG1,,TG2")  # blanks in a code list are harmless
+    assert r.code == 0
 
 
 def test_select_and_ignore(tmp_path, tage):
@@ -169,6 +173,7 @@ def test_vocabulary_given_as_a_file(tmp_path, tage):
     p = jsonl(tmp_path, [ins(grounding=(GroundingLayer(vocabulary="kitchen@2", tags=("O", "O", "B-mug", "O", "O", "O")),))])
     assert "TG405" in {json.loads(x)["code"] for x in tage("validate", p, "--format", "json").out.splitlines()}
     assert tage("validate", p, "--vocabulary", vocab).code == 0
+    assert tage("validate", p, "--vocab", vocab).code == 0  # the short alias every command accepts
     vocab.write_text(json.dumps({"name": "kitchen", "version": "2", "classes": [{"name": "mug", "lexicon": "cup"}]}))
     r = tage("validate", p, "--vocabulary", vocab)
     assert r.code == 2 and "list of strings" in r.err

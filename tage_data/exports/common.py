@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..atomic import atomic_directory
 from ..errors import InputError
+from ..jsonfile import load_json
 
 INFO = "export.json"
 UNSPLIT = "instructions"  # the file stem of instructions without a split, as in the canonical corpus
@@ -79,13 +80,8 @@ def write_info(folder: Path, fmt: str, report: ExportReport, drops: str, **extra
 
 def read_info(folder: Path, fmt: str) -> dict:
     path = Path(folder) / INFO
-    try:
-        info = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"no {INFO}: not a tage {fmt} export", file=str(folder),
-                         fix=f"pass a folder written by `tage export {fmt}`") from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"invalid JSON: {e.msg}", file=str(path), line=e.lineno) from None
+    info = load_json(path, what=f"{INFO} (the note of every tage {fmt} export)",
+                     fix=f"pass a folder written by `tage export {fmt}`")
     if not isinstance(info, dict) or info.get("format") != fmt:
         raise InputError(f"this is not a {fmt} export (format {info.get('format') if isinstance(info, dict) else '?'!r})",
                          file=str(path))

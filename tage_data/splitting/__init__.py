@@ -1,7 +1,7 @@
 """Stratified, leak-free, stable corpus splits (``tage split``). See docs/split.md.
 
 * :mod:`.features` — compact per-instruction features (label ids, link digests, word-id sets);
-* :mod:`.units` — leakage units (same normalised text or same provenance group, closed by union-find);
+* :mod:`.units` — leakage units (same text by ``identity_key`` or same provenance group, closed by union-find);
 * :mod:`.stratify` — iterative stratification (Sechidis et al. 2011) with exact sizes and refinement;
 * :mod:`.overlap` — lexical-overlap measures and the pass that meets a ceiling;
 * :mod:`.core` — the whole splitter on features; :mod:`.pipeline` — on corpus files; :mod:`.report` — output.

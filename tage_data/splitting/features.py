@@ -3,9 +3,9 @@
 The splitter never holds pydantic instructions. One streaming pass turns each instruction into
 
 * ``labels`` — the ids of the stratification labels it carries (``task:Placing``, ``tasks:multi``, …);
-* ``links`` — the keys that tie it to other instructions (its normalised text, its provenance group), each
+* ``links`` — the keys that tie it to other instructions (its text's identity key, its provenance group), each
   stored as a 64-bit BLAKE2b digest (a collision could only merge two groups, never split one);
-* ``tokens`` — the ids of its normalised word types (a sorted tuple of ints), for the overlap measures;
+* ``tokens`` — the ids of the word types of its identity key (a sorted tuple of ints), for the overlap measures;
 * ``kept`` — the split it must stay in (from ``--keep``), or ``-1``.
 
 So a million instructions cost a few tuples of small ints each, and the benchmark measures the splitter
@@ -15,12 +15,11 @@ rather than the data model.
 from __future__ import annotations
 
 import hashlib
-import re
-import unicodedata
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from ..model import Instruction
+from ..text import identity_key
 
 #: Which stratification label families exist, and what they mean.
 LABEL_FAMILIES = {
@@ -35,17 +34,12 @@ DEFAULT_FAMILIES = ("tasks", "arity")
 #: without any, the provenance's original_id is the group (several instructions cut from one source example).
 GROUP_KEYS = ("group", "trial", "trial_id", "example_id", "example")
 
-_PUNCT = re.compile(r"[^\w]+", re.UNICODE)
-
-
-def normalise_token(token: str) -> str:
-    """Case-folded, accents kept, punctuation removed (``"Cup."`` → ``"cup"``; ``"--"`` → ``""``)."""
-    return _PUNCT.sub("", unicodedata.normalize("NFKC", token).casefold())
-
 
 def normalised_words(tokens: Iterable[str]) -> list[str]:
-    """The words of an instruction after normalisation, empties dropped (order kept)."""
-    return [w for w in map(normalise_token, tokens) if w]
+    """The words of an instruction's identity key (:func:`tage_data.text.identity_key`), in order: the text
+    groups and the overlap measures then agree with the validator's duplicate and leakage checks
+    (``["Pick-up", "the", "cup."]`` -> ``["pick", "up", "the", "cup"]``)."""
+    return identity_key(" ".join(tokens)).split()
 
 
 def group_of(ins: Instruction, group_keys: tuple[str, ...] = GROUP_KEYS) -> str | None:

@@ -1,6 +1,7 @@
 """Lexical overlap of one split with the others, and the pass that lowers it by moving whole units.
 
-Words are the normalised tokens (case-folded, punctuation removed) and every instruction is a *set* of them.
+Words are those of the instruction's identity key (:func:`tage_data.text.identity_key`: case-folded, punctuation
+and hyphens read as spaces) and every instruction is a *set* of them.
 For a split S against the rest R (the union of the other splits):
 
 ``nn-jaccard``

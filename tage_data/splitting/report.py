@@ -72,6 +72,9 @@ def render(report: dict, console) -> None:
 
 def plot(report: dict, path: Path | str) -> None:
     """Grouped bars: each task type's share of every split, with the target drawn as a line."""
+    from ..extras import require
+
+    require("plot", "the split plot")
     import matplotlib
 
     matplotlib.use("Agg")

@@ -7,6 +7,7 @@ import re
 from dataclasses import dataclass
 
 from ..errors import TageError
+from ..text import comma_list, strict_comma_list
 
 DEFAULT_NAMES = {1: ("all",), 2: ("train", "test"), 3: ("train", "dev", "test")}
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -44,9 +45,9 @@ class SplitSpec:
 
 def parse_split_spec(ratios: str, names: str | None = None) -> SplitSpec:
     """Read ``--ratios`` (and ``--names``). Values written as integers are counts; anything else is a ratio."""
-    parts = [p.strip() for p in ratios.split(",") if p.strip()]
-    if not parts:
+    if not ratios.strip():
         raise TageError("--ratios is empty", fix="give ratios such as 0.6,0.1,0.3 or counts such as 1180,182,580")
+    parts = strict_comma_list(ratios, "--ratios")  # a blank item would shift the values onto other names
     inline = [p.partition("=")[0].strip() if "=" in p else None for p in parts]
     values = [p.partition("=")[2].strip() if "=" in p else p for p in parts]
     if any(inline) and not all(inline):
@@ -57,7 +58,7 @@ def parse_split_spec(ratios: str, names: str | None = None) -> SplitSpec:
             raise TageError("splits are named twice, in --ratios and in --names", fix="drop --names")
         split_names = tuple(inline)  # type: ignore[arg-type]
     elif names:
-        split_names = tuple(n.strip() for n in names.split(",") if n.strip())
+        split_names = strict_comma_list(names, "--names")
         if len(split_names) != len(values):
             raise TageError(f"--names gives {len(split_names)} names for {len(values)} values in --ratios",
                             fix="give one name per ratio, in the same order")
@@ -95,22 +96,21 @@ def parse_split_spec(ratios: str, names: str | None = None) -> SplitSpec:
 def parse_ceilings(values: list[str] | None, names: tuple[str, ...]) -> dict[str, float]:
     """``--max-overlap test=0.6`` (repeatable, or comma-separated) → {"test": 0.6}."""
     out: dict[str, float] = {}
-    for value in values or []:
-        for part in filter(None, (p.strip() for p in value.split(","))):
-            name, eq, number = part.partition("=")
-            name = name.strip()
-            if not eq:
-                raise TageError(f"--max-overlap {part!r} has no '='", fix="write it as SPLIT=CEILING, e.g. test=0.6")
-            if name not in names:
-                raise TageError(f"--max-overlap names {name!r}, which is not a split ({', '.join(names)})",
-                                fix="use one of the names given to --ratios/--names")
-            try:
-                x = float(number)
-            except ValueError:
-                raise TageError(f"--max-overlap {part!r}: {number!r} is not a number",
-                                fix="give a share between 0 and 1, e.g. test=0.6") from None
-            if not 0 <= x <= 1:
-                raise TageError(f"--max-overlap {part!r}: the ceiling must lie between 0 and 1",
-                                fix="give a share, e.g. test=0.6")
-            out[name] = x
+    for part in comma_list(values):
+        name, eq, number = part.partition("=")
+        name = name.strip()
+        if not eq:
+            raise TageError(f"--max-overlap {part!r} has no '='", fix="write it as SPLIT=CEILING, e.g. test=0.6")
+        if name not in names:
+            raise TageError(f"--max-overlap names {name!r}, which is not a split ({', '.join(names)})",
+                            fix="use one of the names given to --ratios/--names")
+        try:
+            x = float(number)
+        except ValueError:
+            raise TageError(f"--max-overlap {part!r}: {number!r} is not a number",
+                            fix="give a share between 0 and 1, e.g. test=0.6") from None
+        if not 0 <= x <= 1:
+            raise TageError(f"--max-overlap {part!r}: the ceiling must lie between 0 and 1",
+                            fix="give a share, e.g. test=0.6")
+        out[name] = x
     return out

@@ -1,8 +1,9 @@
 """Leakage units: the sets of instructions that must land in the same split.
 
-Two instructions are in one unit when they share a link — the same normalised text, or the same provenance
-group (ALFRED trial, HuRIC example, …) — and units are closed under that relation (union-find), so a chain
-"a shares a text with b, b shares a trial with c" puts a, b and c together. The splitter only ever places
+Two instructions are in one unit when they share a link — the same text (by :func:`tage_data.text.identity_key`,
+the key of the validator's TG801-TG803), or the same provenance group (ALFRED trial, HuRIC example, …) — and
+units are closed under that relation (union-find), so a chain "a shares a text with b, b shares a trial with c"
+puts a, b and c together. The splitter only ever places
 whole units, which is what makes "never straddle" hold by construction.
 """
 

@@ -6,7 +6,9 @@ from typing import Annotated
 import typer
 
 from ...exports.conll import DROPS
+from ...inventory import DEFAULT_VOCABULARY
 from ..app import export_app
+from ..options import output_option, vocabulary_option
 from ._export_report import report_export
 
 
@@ -17,8 +19,8 @@ HELP = ("CoNLL-style BIO for one grounding layer: a 'token<TAB>tag' line per tok
 @export_app.command("conll", help=f"{HELP}\n\n[bold]Drops:[/] {DROPS}")
 def export_conll(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.conll files (replaced atomically).")],
-    vocabulary: Annotated[str, typer.Option(help="The grounding layer to write (name@version or name).")] = "tage-release@1",
+    output: Annotated[Path, output_option("Folder for <split>.conll files (replaced atomically).")],
+    vocabulary: Annotated[str, vocabulary_option("The grounding layer to write (name@version or name).")] = DEFAULT_VOCABULARY,
 ) -> None:
     """Write CoNLL files; the help text is built from the library's DROPS so the two cannot disagree."""
     from ...corpus import iter_instructions

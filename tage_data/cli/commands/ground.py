@@ -7,15 +7,16 @@ import typer
 
 from .. import msg
 from ..app import app
+from ..options import output_option, vocabulary_option
 
 
 @app.command()
 def ground(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file (only read).")],
-    vocabulary: Annotated[str, typer.Option("--vocab", help="The new detector vocabulary: name, name@version "
-                                            "or a vocabulary .json file with lexicon and maps_from.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically), "
-                                         "with grounding-report.jsonl.")],
+    vocabulary: Annotated[str, vocabulary_option("The new detector vocabulary: name, name@version or a "
+                                                 "vocabulary .json file with lexicon and maps_from.")],
+    output: Annotated[Path, output_option("Corpus folder to write (replaced atomically), with "
+                                          "grounding-report.jsonl.")],
     keep_existing: Annotated[bool, typer.Option("--keep-existing", help="Keep the labels an existing layer of "
                                                 "this vocabulary already gives (e.g. an annotator's fixes).")] = False,
     show: Annotated[int, typer.Option(help="How many instructions needing review to list.")] = 10,

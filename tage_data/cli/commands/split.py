@@ -2,32 +2,35 @@ from __future__ import annotations
 
 import json
 import sys
+from enum import Enum
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from ...splitting.overlap import CEILING_MEASURES
+from ...text import comma_list
 from .. import msg
 from ..app import app
+from ..options import output_option
 
-
-def _csv(value: str) -> tuple[str, ...]:
-    return tuple(p.strip() for p in value.split(",") if p.strip())
+#: the overlap measures a ceiling can apply to (typer checks the choice and lists it in --help)
+Measure = Enum("Measure", {m.replace("-", "_"): m for m in CEILING_MEASURES}, type=str)
 
 
 @app.command()
 def split(
     corpus: Annotated[Path, typer.Argument(help="Corpus folder or .jsonl file to split (its current splits are pooled).")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     ratios: Annotated[str, typer.Option(help="Ratios (0.6,0.1,0.3), counts (1180,182,580) or named (train=0.6,dev=0.1,test=0.3).")] = "0.6,0.1,0.3",
     names: Annotated[str | None, typer.Option(help="Split names, comma-separated (default train,dev,test for three).")] = None,
     seed: Annotated[int, typer.Option(help="Seed: the same corpus, options and seed give a byte-identical output.")] = 0,
     stratify: Annotated[str, typer.Option(help="Label families to balance: tasks, arity, arguments, corpus.")] = "tasks,arity",
     max_overlap: Annotated[list[str] | None, typer.Option("--max-overlap", help="Ceiling on a split's overlap with the others, e.g. test=0.6 (repeatable).")] = None,
-    measure: Annotated[str, typer.Option(help="Overlap measure the ceiling applies to: nn-jaccard or type-coverage.")] = "nn-jaccard",
+    measure: Annotated[Measure, typer.Option(help="Overlap measure the ceiling applies to.")] = Measure.nn_jaccard,
     keep: Annotated[Path | None, typer.Option(help="An existing split corpus: its instructions stay in their splits; only new ones are placed.")] = None,
     group_key: Annotated[str | None, typer.Option(help="provenance.extra keys naming a leakage group, comma-separated, tried in order.")] = None,
-    text_groups: Annotated[bool, typer.Option(help="Keep instructions with the same normalised text in one split.")] = True,
+    text_groups: Annotated[bool, typer.Option(help="Keep instructions with the same text (case, punctuation and hyphens aside) in one split.")] = True,
     text_min_words: Annotated[int, typer.Option(help="Only identical texts of at least this many words tie their instructions (and groups) together.")] = 1,
     nn_exact_up_to: Annotated[int, typer.Option(help="Splits up to this many instructions get the exact nearest-neighbour Jaccard mean.")] = 5000,
     nn_sample: Annotated[int, typer.Option(help="Larger splits: mean over a seeded sample of this many (Hoeffding bound reported).")] = 1000,
@@ -40,18 +43,19 @@ def split(
     Exit 0 when every --max-overlap ceiling was met, 1 when one was missed (the corpus is still written), 2 on
     unusable input or options."""
     from ...splitting import GROUP_KEYS, SplitOptions, parse_ceilings, parse_split_spec, split_corpus
-    from ...splitting.overlap import CEILING_MEASURES
 
-    if measure not in CEILING_MEASURES:
-        msg.fail(f"unknown --measure {measure!r}", fix=f"use one of {', '.join(CEILING_MEASURES)}")
+    if plot is not None:  # before any work: a missing extra must not cost a whole split
+        from ...extras import require
+
+        require("plot", "tage split --plot")
     if nn_sample < 1 or nn_exact_up_to < 0:
         msg.fail("--nn-sample must be at least 1 and --nn-exact-up-to at least 0",
                  fix="e.g. --nn-sample 1000 --nn-exact-up-to 5000")
     spec = parse_split_spec(ratios, names)
-    options = SplitOptions(spec=spec, seed=seed, families=_csv(stratify),
-                           group_keys=_csv(group_key) if group_key else GROUP_KEYS, text_links=text_groups,
+    options = SplitOptions(spec=spec, seed=seed, families=comma_list(stratify),
+                           group_keys=comma_list(group_key) or GROUP_KEYS, text_links=text_groups,
                            text_min_words=text_min_words,
-                           ceilings=parse_ceilings(max_overlap, spec.names), measure=measure, keep=keep, name=name,
+                           ceilings=parse_ceilings(max_overlap, spec.names), measure=measure.value, keep=keep, name=name,
                            nn_exact_limit=nn_exact_up_to, nn_sample=nn_sample)
     report = split_corpus(corpus, output, options)
     if plot is not None:
@@ -82,7 +86,7 @@ def split(
         msg.info("identical short texts can chain whole groups together: try --text-min-words 4, "
                  "or --no-text-groups (identical texts across splits are then counted in the report)")
     if leak["identical_texts_in_several_splits"]:
-        msg.warn(f"{leak['identical_texts_in_several_splits']} normalised texts occur in more than one split "
+        msg.warn(f"{leak['identical_texts_in_several_splits']} identical texts occur in more than one split "
                  "(text links were shortened or switched off)")
     missed = [c for c in report["overlap"]["ceilings"] if not c["met"]]
     for c in missed:
