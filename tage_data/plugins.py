@@ -25,16 +25,20 @@ def _group(group: str) -> list[EntryPoint]:
     return sorted(entry_points(group=group), key=lambda ep: ep.name)
 
 
-def load_commands() -> list[str]:
-    """Import every registered command module; returns their entry-point names."""
-    names = []
-    for ep in _group(COMMANDS):
-        ep.load()
-        names.append(ep.name)
-    if not names:
+def load_commands() -> dict[str, str]:
+    """Import every registered command module. Returns the ones that could not be imported, with the reason:
+    one broken plug-in must not take the whole command line down with it."""
+    eps = _group(COMMANDS)
+    if not eps:
         raise TageError("no tage commands are registered (the package metadata is missing)",
                         fix="install tagE with pip (pip install -e . in a checkout)")
-    return names
+    broken = {}
+    for ep in eps:
+        try:
+            ep.load()
+        except Exception as e:  # noqa: BLE001 - reported to the user by the CLI, with the entry point's name
+            broken[ep.name] = f"{ep.value}: {type(e).__name__}: {e}"
+    return broken
 
 
 def predictor(name: str = "tage-model") -> Callable:

@@ -13,7 +13,8 @@ def main() -> None:
     try:
         from ..plugins import load_commands
 
-        load_commands()
+        for name, why in load_commands().items():
+            msg.warn(f"the command module {name!r} could not be loaded ({why}); reinstall tagE")
         app()
     except TageError as e:
         msg.fail(e.message, where=e.where, fix=e.fix)
