@@ -1,12 +1,27 @@
-"""Inference speed of a trained model: ms per instruction at batch 1, instructions/s batched.
+"""Inference speed of a trained model, and of its encoder alone in the same run: ms per instruction at batch 1,
+instructions/s batched, and the two ratios of issue 16.
 
-    PYTHONPATH=$PWD /work/venv/bin/python benchmarks/bench_inference.py --model /tmp/tage-bench-train/tage-seed13/best
+    .venv/bin/python benchmarks/bench_inference.py --model MODEL [--repeat 3] [--n 200] [--threads 2 1]
+
+MODEL is a model folder `tage train` wrote (its ``best/`` sub-folder): ``OUT/tage-seed13/best`` after
+``benchmarks/bench_model_train.py --out OUT`` (the default, ``runs/bench-train/tage-seed13/best`` in the
+checkout, is where that script writes without ``--out``), or ``DIR/model/best`` after ``scripts/demo.sh DIR``
+(a short run on the bundled corpus: good enough for timing, not for scores). The times depend on the trained
+decoders, not only on the architecture: decoding stops when the model predicts the end of the tasks, so an
+untrained model (which rarely does) would be timed on longer decodes than a real one.
 
 Texts: the release's test split from ../shared (skips cleanly when absent). Threads: 2 and 1 (torch
 intra-op threads; the machine may be shared, so both are reported). Precision of the encoder: float32, and
-bfloat16 where the CPU has it natively (`tage predict`'s default there). The time covers tokenisation,
-the encoder, both decoders and building the Instruction objects. ``--repeat`` runs the whole set again, so
-the spread between repetitions shows how noisy the machine was.
+bfloat16 where the CPU has it natively (`tage predict`'s default there).
+
+The whole parse covers tokenisation, the encoder, both decoders and building the Instruction objects. The
+encoder alone is the same model's encoder on the same texts in the same precision and batches: tokenisation
+and the forward pass to its last hidden states. The two are timed alternately, instruction by instruction, so
+a busy neighbour slows both alike. Printed ratios: whole parse ÷ encoder alone (mean latency at batch 1, issue
+16's target ≤ 1.3; the ratio of the medians beside it is less swayed by a busy neighbour) and whole-parse
+rate ÷ encoder-alone rate (batched; target ≥ 0.8). Every figure line ends with the CPU's flags (AMX,
+AVX-512, AVX512_BF16 from /proc/cpuinfo), as absolute times differ about 4x between CPUs. ``--repeat`` runs
+the whole set again, so the spread between repetitions shows how noisy the machine was.
 """
 
 from __future__ import annotations
@@ -21,12 +36,52 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT / ".." / "shared"
 sys.path.insert(0, str(ROOT))
+DEFAULT_MODEL = ROOT / "runs" / "bench-train" / "tage-seed13" / "best"  # bench_model_train.py's default --out
+
+
+def cpu_flags(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The CPU features that decide the encoder's speed and precision, e.g. "AMX yes, AVX-512 yes, AVX512_BF16 no"."""
+    try:
+        text = cpuinfo.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return "CPU flags unknown (no /proc/cpuinfo)"
+    flags = set(next((line.split(":", 1)[1].split() for line in text.splitlines() if line.startswith("flags")), []))
+    have = {"AMX": {"amx_tile", "amx_bf16"} <= flags, "AVX-512": "avx512f" in flags,
+            "AVX512_BF16": "avx512_bf16" in flags}
+    return ", ".join(f"{name} {'yes' if ok else 'no'}" for name, ok in have.items())
+
+
+def cpu_name(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    try:
+        for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def encoder_alone(parser, texts: list[str]) -> None:
+    """What the parser's encoder does for ``texts`` as one batch, and nothing more: tokenise, forward."""
+    import torch
+
+    bert = parser.model.encoder.bert
+    enc = parser.tokenizer([t.split() for t in texts], is_split_into_words=True, truncation=True,
+                           max_length=parser.cfg.encoder.max_subwords, padding=True, return_tensors="pt")
+    with torch.inference_mode():
+        bert(input_ids=enc["input_ids"], attention_mask=enc["attention_mask"]).last_hidden_state
+
+
+def timed(fn, *args) -> float:
+    t0 = time.perf_counter()
+    fn(*args)
+    return time.perf_counter() - t0
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--model", type=Path, default=Path("/tmp/tage-bench-train/tage-seed13/best"),
-                    help="a trained model folder (default: the first run of bench_model_train.py)")
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", type=Path, default=DEFAULT_MODEL,
+                    help="a trained model folder (default: the first run of bench_model_train.py without --out)")
     ap.add_argument("--n", type=int, default=200, help="instructions timed at batch 1")
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--threads", type=int, nargs="+", default=[2, 1])
@@ -39,7 +94,8 @@ def main() -> None:
         print(f"skipped: {release} is not there")
         return
     if not (args.model / "model.safetensors").exists():
-        print(f"skipped: no trained model at {args.model} (run benchmarks/bench_model_train.py, or pass --model)")
+        print(f"skipped: no trained model at {args.model} (pass --model: the best/ folder of a `tage train` run, "
+              "e.g. of benchmarks/bench_model_train.py or scripts/demo.sh)")
         return
     import torch
 
@@ -47,29 +103,42 @@ def main() -> None:
     from tage_model.predict import Parser, native_bfloat16
 
     texts = [r.input for r in read_release_csv(release)]
+    by_length = sorted(texts, key=lambda t: len(t.split()))  # the batches parse_many makes
     precisions = args.precision or ["float32"] + (["bfloat16"] if native_bfloat16() else [])
     parsers = {p: Parser.from_pretrained(args.model, precision=p) for p in precisions}
     first = parsers[precisions[0]]
-    print(f"machine: {platform.platform()}; model {args.model} ({first.cfg.model.kind}, encoder {first.cfg.encoder.name})")
-    print(f"{len(texts)} test instructions, mean {statistics.mean(len(t.split()) for t in texts):.1f} tokens")
+    flags = cpu_flags()
+    print(f"machine: {platform.platform()}; {cpu_name()}; {flags}")
+    print(f"model {args.model} ({first.cfg.model.kind}, encoder {first.cfg.encoder.name})")
+    print(f"{len(texts)} test instructions, mean {statistics.mean(len(t.split()) for t in texts):.1f} tokens; "
+          f"batch 1 on the first {min(args.n, len(texts))}")
     for rep in range(args.repeat):
         for threads in args.threads:
             torch.set_num_threads(threads)
             for precision, parser in parsers.items():
-                for t in texts[:20]:
-                    parser.parse(t)  # warm-up
-                times = []
-                for t in texts[: args.n]:
-                    t0 = time.perf_counter()
+                for t in texts[:20]:  # warm-up
                     parser.parse(t)
-                    times.append((time.perf_counter() - t0) * 1000)
-                t0 = time.perf_counter()
-                parser.parse_many(texts, batch_size=args.batch)
-                batched = len(texts) / (time.perf_counter() - t0)
-                times.sort()
-                print(f"threads={threads} encoder {precision:<8}: batch 1: mean {statistics.mean(times):.1f} ms, "
-                      f"median {times[len(times) // 2]:.1f} ms, p90 {times[int(len(times) * 0.9)]:.1f} ms per "
-                      f"instruction; batch {args.batch}: {batched:.0f} instructions/s", flush=True)
+                    encoder_alone(parser, [t])
+                parse_ms, encoder_ms = [], []
+                for i, t in enumerate(texts[: args.n]):
+                    # Alternate which goes first, so neither always finds the caches warmed by the other.
+                    runs = [(parse_ms, parser.parse, t), (encoder_ms, encoder_alone, parser, [t])]
+                    for times, fn, *fn_args in (runs if i % 2 == 0 else runs[::-1]):
+                        times.append(timed(fn, *fn_args) * 1000)
+                parse_rate = len(texts) / timed(parser.parse_many, texts, None, args.batch)
+                encoder_rate = len(texts) / sum(timed(encoder_alone, parser, by_length[k: k + args.batch])
+                                                for k in range(0, len(by_length), args.batch))
+                parse_ms.sort()
+                p_mean, p_median = statistics.mean(parse_ms), statistics.median(parse_ms)
+                p90 = parse_ms[int(len(parse_ms) * 0.9)]
+                e_mean, e_median = statistics.mean(encoder_ms), statistics.median(encoder_ms)
+                label = f"threads={threads} encoder {precision:<8}"
+                print(f"{label} batch 1: whole parse mean {p_mean:.1f} ms (median {p_median:.1f}, p90 {p90:.1f}); "
+                      f"encoder alone mean {e_mean:.1f} ms (median {e_median:.1f}); whole parse / encoder alone "
+                      f"{p_mean / e_mean:.2f}x (medians: {p_median / e_median:.2f}x) [{flags}]", flush=True)
+                print(f"{label} batch {args.batch}: whole parse {parse_rate:.0f} instructions/s; encoder alone "
+                      f"{encoder_rate:.0f}/s; whole-parse rate / encoder-alone rate {parse_rate / encoder_rate:.2f} "
+                      f"[{flags}]", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,12 +1,24 @@
 #!/usr/bin/env bash
 # The main job on the bundled corpus (never on ../shared): validate, describe, convert, split, re-ground,
 # export, train, evaluate, predict. Takes about three minutes on two CPU cores.
+#
+#   scripts/demo.sh [OUTPUT-FOLDER]     (or TAGE_DEMO_OUT=FOLDER; default: demo-output/ in the checkout)
+#
+# The output folder is emptied first, so the script only empties one it wrote itself (it leaves a
+# .tage-demo marker there) or the default demo-output/; any other non-empty folder is refused.
 set -euo pipefail
+OUT=${1:-${TAGE_DEMO_OUT:-}}
+if [[ -n "$OUT" && "$OUT" != /* ]]; then OUT="$PWD/$OUT"; fi  # relative to where it was called from
 cd "$(dirname "$0")/.."
+OUT=${OUT:-demo-output}
 TAGE=${TAGE:-.venv/bin/tage}
 CORPUS=corpora/household/corpus
-OUT=demo-output
-rm -rf "$OUT"; mkdir -p "$OUT"
+if [[ -d "$OUT" && -n "$(ls -A "$OUT")" && ! -e "$OUT/.tage-demo" && "$OUT" != demo-output ]]; then
+    echo "error: $OUT is not empty and is not a folder this demo wrote (no .tage-demo in it);" \
+         "name a new or empty folder" >&2
+    exit 2
+fi
+rm -rf "$OUT"; mkdir -p "$OUT"; : > "$OUT/.tage-demo"
 
 echo "== 1. validate the bundled corpus"
 "$TAGE" validate "$CORPUS"
