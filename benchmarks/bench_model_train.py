@@ -1,12 +1,15 @@
 """Train tagE and the BIO baseline on the tagE release (train), select on dev, score on test.
 
-    PYTHONPATH=$PWD /work/venv/bin/python benchmarks/bench_model_train.py --minutes 29 --seeds 13 14 15
+    .venv/bin/python benchmarks/bench_model_train.py --out OUT --minutes 29 --seeds 13 14 15
 
-Needs the release under ../shared (skips cleanly when absent). Prints the strict F1 of the paper (without and
-with grounding, mean and spread over seeds), the span-exact score, and the training time; writes everything
-to ``<out>/results.json`` and the test predictions to ``<out>/<run>/test-predictions-<precision>.jsonl``
-(float32, and bfloat16 for the encoder where the CPU has it natively). A finished run (``result.json``
-present) is reused, so the script can be re-run to add seeds; ``--minutes`` includes the dev evaluations.
+OUT is any folder with room for the imported release and one model folder per run (default:
+``runs/bench-train`` in the checkout, which git ignores); benchmarks/bench_inference.py times
+``OUT/tage-seed13/best``. Needs the release under ../shared (skips cleanly when absent). Prints the strict
+F1 of the paper (without and with grounding, mean and spread over seeds), the span-exact score, and the
+training time; writes everything to ``OUT/results.json`` and the test predictions to
+``OUT/<run>/test-predictions-<precision>.jsonl`` (float32, and bfloat16 for the encoder where the CPU has it
+natively). A finished run (``result.json`` present) is reused, so the script can be re-run to add seeds;
+``--minutes`` includes the dev evaluations.
 """
 
 from __future__ import annotations
@@ -27,8 +30,8 @@ sys.path.insert(0, str(ROOT))
 def test_scores(run: Path, test: list, precision: str) -> dict:
     """Strict and span-exact test scores of ``run/best`` with the encoder in ``precision``; predictions saved."""
     from tage_data.corpus import write_jsonl
+    from tage_data.scoring import score_instructions
     from tage_model.predict import Parser
-    from tage_model.scoring import score_instructions
 
     parser = Parser.from_pretrained(run / "best", precision=precision)
     preds = parser.parse_instructions(test)
@@ -79,7 +82,8 @@ def spread(values: list[float]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, default=Path("/tmp/tage-bench-train"))
+    ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench-train",
+                    help="folder of the imported release and the runs (default: runs/bench-train in the checkout)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[13, 14, 15])
     ap.add_argument("--minutes", type=float, default=30.0, help="training wall-time limit per tagE run")
     ap.add_argument("--baseline-minutes", type=float, default=None, help="per baseline run (default: --minutes)")
@@ -94,7 +98,7 @@ def main() -> None:
     if not release.exists():
         print(f"skipped: the tagE release is not at {release}")
         return
-    from tage_data.release import import_release
+    from tage_data.converters.release import import_release
 
     corpus = args.out / "corpus"
     if not (corpus / "manifest.json").exists():

@@ -41,7 +41,7 @@ def main() -> None:
     sys.path.insert(0, str(HERE))
     from generate import generate
     from tage_data.corpus import write_jsonl
-    from tage_data.release import export_release
+    from tage_data.exports.release import export_release
 
     with tempfile.TemporaryDirectory() as tmp:
         rows = []

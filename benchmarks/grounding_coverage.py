@@ -16,7 +16,7 @@ from pathlib import Path
 
 from tage_data.inventory import load_vocabulary
 from tage_data.regrounding import ground_corpus
-from tage_data.release import import_release
+from tage_data.converters.release import import_release
 
 RELEASE = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpora" / "tage-release"
 

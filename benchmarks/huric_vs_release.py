@@ -21,7 +21,7 @@ from pathlib import Path
 
 from tage_data.converters.huric import HuricOptions, iter_huric, HuricReport
 from tage_data.corpus import iter_instructions
-from tage_data.release import import_release
+from tage_data.converters.release import import_release
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpora"
 VARIANTS = {

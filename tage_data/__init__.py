@@ -14,7 +14,8 @@ from .codecs.spanstring import parse_span_string, write_span_string  # noqa: E40
 from .codecs.seq2seq import parse_seq2seq, write_seq2seq  # noqa: E402
 from .corpus import iter_instructions, iter_records, read_instructions, write_corpus, write_jsonl  # noqa: E402
 from .validate import ValidationOptions, validate_paths  # noqa: E402
-from .release import export_release, import_release, instruction_to_seq2seq  # noqa: E402
+from .converters.release import import_release  # noqa: E402
+from .exports.release import export_release, instruction_to_seq2seq  # noqa: E402
 from .stats import compute_stats  # noqa: E402
 
 __all__ = [

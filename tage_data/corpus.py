@@ -8,7 +8,7 @@ file (no manifest) is read as a corpus too.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +18,7 @@ from . import __version__
 from .atomic import atomic_directory, atomic_write, recover_directory
 from .errors import InputError
 from .model import Instruction
+from .splitfiles import SplitWriter, split_stem
 
 MANIFEST = "manifest.json"
 FORMAT = "tage-corpus/1"
@@ -146,52 +147,76 @@ def inventory_hashes() -> dict[str, str]:
     return {p.name: sha256_file(p) for p in sorted(root.glob("*.json"))}
 
 
+@dataclass(frozen=True)
+class Placed:
+    """One instruction and the file of the corpus folder it goes to."""
+
+    file: str
+    split: str | None
+    instruction: Instruction
+
+
+def corpus_layout(instructions: Iterable[Instruction], *, split_files: bool = True,
+                  file_of: Callable[[int, Instruction], tuple[str, str | None]] | None = None) -> Iterator[Placed]:
+    """The in-memory core of :func:`write_corpus`: each instruction, in order, with its file and that file's
+    split (``<split>.jsonl``, ``instructions.jsonl`` without a split or with ``split_files=False``)."""
+    def by_split(_: int, ins: Instruction) -> tuple[str, str | None]:
+        split = ins.split if split_files else None
+        return f"{split_stem(split)}.jsonl", split
+
+    place = file_of or by_split
+    for i, ins in enumerate(instructions):
+        file, split = place(i, ins)
+        yield Placed(file, split, ins)
+
+
+ExtraFiles = Iterable[Path] | Callable[[], Mapping[str, str | bytes]]
+
+
 def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, name: str, split_files: bool = True,
                  file_of: Callable[[int, Instruction], tuple[str, str | None]] | None = None,
-                 extra_files: Iterable[Path] = (), **manifest_fields) -> Manifest:
+                 extra_files: ExtraFiles = (), **manifest_fields) -> Manifest:
     """Write a corpus folder atomically: one ``<split>.jsonl`` per split (``instructions.jsonl`` if none).
 
     ``file_of(index, instruction) -> (file name, split)`` chooses another layout (the annotator keeps the one it
-    opened); ``extra_files`` (e.g. an importer's repairs.jsonl) are copied in beside the instruction files.
+    opened). ``extra_files`` go in beside the instruction files, inside the same swap: paths to copy (the
+    annotator keeps an importer's repairs.jsonl), or a function called once every instruction is written that
+    returns ``{file name: content}`` (an importer's report, which is complete only then).
     """
     folder = Path(folder)
     if folder.exists() and (folder.is_file() or (any(folder.iterdir()) and not (folder / MANIFEST).exists())):
         raise InputError("refusing to replace something that is not a tagE corpus folder", file=str(folder),
                          fix="choose a new output folder, or remove it first")
-
-    def by_split(_: int, ins: Instruction) -> tuple[str, str | None]:
-        split = ins.split if split_files else None
-        return f"{split or 'instructions'}.jsonl", split
-
-    file_of = file_of or by_split
     counts: dict[str, int] = {}
     split_of: dict[str, str | None] = {}
     vocabularies: set[str] = set()
     with atomic_directory(folder) as tmp:
-        handles: dict[str, object] = {}
-        try:
-            for i, ins in enumerate(instructions):
-                key, split = file_of(i, ins)
-                fh = handles.get(key)
-                if fh is None:
-                    (tmp / key).parent.mkdir(parents=True, exist_ok=True)
-                    fh = handles[key] = open(tmp / key, "w", encoding="utf-8")
-                    split_of[key] = split
-                fh.write(dump_instruction(ins))
-                fh.write("\n")
-                counts[key] = counts.get(key, 0) + 1
-                vocabularies.update(g.vocabulary for g in ins.grounding)
-        finally:
-            for fh in handles.values():
-                fh.close()
-        for extra in extra_files:
-            (tmp / extra.name).write_bytes(Path(extra).read_bytes())
+        with SplitWriter(tmp) as out:
+            for placed in corpus_layout(instructions, split_files=split_files, file_of=file_of):
+                out.write(placed.file, dump_instruction(placed.instruction) + "\n")
+                counts[placed.file] = counts.get(placed.file, 0) + 1
+                split_of.setdefault(placed.file, placed.split)
+                vocabularies.update(g.vocabulary for g in placed.instruction.grounding)
+        _write_extra_files(tmp, extra_files, taken=set(counts) | {MANIFEST}, folder=folder)
         files = [CorpusFile(path=k, sha256=sha256_file(tmp / k), instructions=n, split=split_of[k])
                  for k, n in counts.items()]
         manifest = Manifest(name=name, files=files, vocabularies=sorted(vocabularies),
                             inventories=inventory_hashes(), **manifest_fields)
         (tmp / MANIFEST).write_text(manifest.model_dump_json(indent=2) + "\n", encoding="utf-8")
     return manifest
+
+
+def _write_extra_files(tmp: Path, extra_files: ExtraFiles, taken: set[str], folder: Path) -> None:
+    contents = extra_files() if callable(extra_files) else {Path(p).name: Path(p).read_bytes() for p in extra_files}
+    for file, content in contents.items():
+        if file in taken or Path(file).name != file or file.startswith("."):
+            raise InputError(f"the file {file!r} cannot go beside the instruction files (it is one of them, "
+                             "or not a plain file name)", file=str(folder),
+                             fix="rename the extra file")
+        if isinstance(content, bytes):
+            (tmp / file).write_bytes(content)
+        else:
+            (tmp / file).write_text(content, encoding="utf-8")
 
 
 def write_jsonl(path: Path | str, instructions: Iterable[Instruction]) -> int:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import torch
 
+from tage_data.cli.options import Precision
 from tage_data.errors import InputError
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Task, tokenize
 
@@ -43,28 +44,48 @@ def to_instruction(pred: dict, labels: Labels, *, id: str, text: str, tokens: Se
                        grounding=(GroundingLayer(vocabulary=labels.vocabulary, tags=tuple(tags)),))
 
 
-PRECISIONS = ("auto", "float32", "bfloat16")
+PRECISIONS = tuple(p.value for p in Precision)
+
+
+def _cpu_capabilities() -> dict:
+    """What torch's cpuinfo found on this CPU (empty where this torch cannot say)."""
+    try:
+        return dict(torch.cpu.get_capabilities())
+    except (AttributeError, RuntimeError):
+        return {}
 
 
 def native_bfloat16() -> bool:
-    """Whether this CPU multiplies bfloat16 natively (AMX or AVX-512 BF16), through oneDNN."""
-    try:
-        return torch.backends.mkldnn.is_available() and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
-    except (AttributeError, RuntimeError):
-        return False
+    """Whether bfloat16 is the faster encoder precision here: only where the CPU has AMX (bfloat16 matrix
+    units, which oneDNN uses for the encoder's matrix products).
+
+    AVX-512 alone, even with AVX512_BF16, is not enough: measured on a 2-core Xeon with AVX-512 and no AMX
+    (issue 16), the batched parse ran at 35-60 instructions/s with the encoder in bfloat16 against 73-87/s in
+    float32. So without AMX, ``auto`` means float32."""
+    caps = _cpu_capabilities()
+    return bool(caps.get("amx_bf16") and caps.get("amx_tile")) and torch.backends.mkldnn.is_available()
 
 
-def encoder_dtype(precision: str) -> torch.dtype:
+def encoder_dtype(precision: str | Precision) -> torch.dtype:
     """The dtype the encoder runs in at inference; the decoders always run in float32.
 
-    ``auto`` is bfloat16 where the CPU has native bfloat16 arithmetic (the encoder is most of the work, and
-    its matrix products run on AMX there), else float32. benchmarks/RESULTS.md gives the speed and the test
-    F1 of both."""
+    ``auto`` is bfloat16 where :func:`native_bfloat16` says it is faster (AMX), else float32.
+    benchmarks/RESULTS.md gives the speed and the test F1 of both."""
+    precision = getattr(precision, "value", precision)  # a Precision or its name
     if precision not in PRECISIONS:
         raise InputError(f"unknown precision {precision!r}", fix="use " + ", ".join(PRECISIONS))
     if precision == "auto":
         return torch.bfloat16 if native_bfloat16() else torch.float32
     return getattr(torch, precision)
+
+
+def predict_instructions(model_dir: str | Path, instructions: Sequence[Instruction], *, threads: int = 0,
+                         precision: str | Precision = "auto") -> tuple[list[Instruction], dict]:
+    """The ``tage.predictors`` entry point ``tage-model`` (used by ``tage evaluate --model``): predictions for
+    the texts of ``instructions``, keeping their ids and splits, and what ran (``folder``, ``encoder_dtype``)."""
+    parser = Parser.from_pretrained(model_dir, threads=threads, precision=precision)
+    preds = parser.parse_instructions(instructions)
+    return preds, {"folder": str(model_dir), "encoder_dtype": str(parser.encoder_dtype).removeprefix("torch.")}
 
 
 class Parser:

@@ -109,8 +109,8 @@ def _load_optimizer(path: Path, opt: torch.optim.Optimizer) -> None:
 
 def evaluate_model(model, tokenizer, cfg: Config, labels: Labels, gold) -> dict:
     """Strict and span-exact scores of ``model`` on gold instructions (the model is put back in train mode)."""
+    from tage_data.scoring import score_instructions
     from .predict import Parser
-    from .scoring import score_instructions
 
     was_training = model.training
     model.eval()

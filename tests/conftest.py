@@ -27,7 +27,7 @@ def release_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def imported_release(release_dir, tmp_path_factory) -> Path:
-    from tage_data.release import import_release
+    from tage_data.converters.release import import_release
 
     out = tmp_path_factory.mktemp("release") / "corpus"
     import_release(release_dir, out)

@@ -100,6 +100,26 @@ def test_normalisation_modes():
     assert "alfred/valid_seen/trial_T20000101_000002_000002/1/high_descs/3" not in punct  # "..." is empty
 
 
+def test_identity_mode_folds_what_the_validator_calls_the_same_input(tmp_path):
+    """``--normalise identity`` compares with tage_data.text.identity_key, the rule of tage validate's TG801-TG803
+    and of tage split; ``space`` keeps case and punctuation variants apart."""
+    from tage_data.text import identity_key
+
+    trial = {"split": "train", "trial": "t1", "task_type": "pick_and_place_simple",
+             "anns": [{"task_desc": "Pick up the cup.", "high_descs": ["pick up the cup", "Pick-up the cup!", "..."]}]}
+    source = tmp_path / "annotations.jsonl"
+    source.write_text(json.dumps(trial) + "\n")
+    texts = {}
+    for mode in ("space", "identity"):
+        report = import_alfred(source, tmp_path / mode, mode=mode)
+        queue = read_instructions(tmp_path / mode)
+        texts[mode] = [i.text for i in queue]
+        assert report.empty == (1 if mode == "identity" else 0)  # "..." has no word to compare
+    assert len({identity_key(t) for t in texts["space"]}) == 2 < len(texts["space"]) == 4
+    assert texts["identity"] == ["Pick up the cup ."]  # the first occurrence, tokenised as in space mode
+    assert read_instructions(tmp_path / "identity")[0].provenance.extra["count"] == 3
+
+
 def test_no_fold_keeps_every_sentence():
     out = list(iter_alfred(TREE, fold=False))
     assert len(out) == 29 and {i.provenance.extra["count"] for i in out} == {1}

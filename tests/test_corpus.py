@@ -1,25 +1,63 @@
 import json
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from strategies import instructions
-from tage_data.corpus import iter_records, read_instructions, read_manifest, write_corpus, write_jsonl
+from tage_data.corpus import (corpus_layout, dump_instruction, iter_records, parse_line, read_instructions, read_manifest,
+                               write_corpus, write_jsonl)
 from tage_data.errors import InputError
 from tage_data.model import Instruction
 
 
-@settings(max_examples=60, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60)
 @given(st.lists(instructions(), min_size=1, max_size=8, unique_by=lambda i: i.id))
-def test_corpus_round_trip(tmp_path_factory, items):
-    folder = tmp_path_factory.mktemp("c") / "corpus"
-    write_corpus(folder, items, name="t")
-    back = read_instructions(folder)
-    # files are per split, so compare as sets keyed by id, and per-file order is kept
+def test_corpus_round_trip(items):
+    """In memory: the layout write_corpus writes (one file per split, order kept in each) and its JSON lines."""
+    files: dict[str, list[str]] = {}
+    for placed in corpus_layout(items):
+        assert placed.file == f"{placed.split or 'instructions'}.jsonl" and placed.split == placed.instruction.split
+        files.setdefault(placed.file, []).append(dump_instruction(placed.instruction))
+    back = [parse_line(line, file, n) for file, lines in files.items() for n, line in enumerate(lines, 1)]
     assert sorted(back, key=lambda i: i.id) == sorted(items, key=lambda i: i.id)
     for split in {i.split for i in items}:
         assert [i for i in back if i.split == split] == [i for i in items if i.split == split]
+
+
+def test_corpus_folder_round_trip(tmp_path):
+    """Through the real files: what the layout says is what the folder holds and what reads back."""
+    items = [Instruction(id=f"{s}/{i}", text="go", tokens=("go",), split=s) for i, s in enumerate(["dev", None, "dev", "a.b"])]
+    m = write_corpus(tmp_path / "c", items, name="t")
+    assert [(f.path, f.split, f.instructions) for f in m.files] == [("dev.jsonl", "dev", 2), ("instructions.jsonl", None, 1),
+                                                                     ("a.b.jsonl", "a.b", 1)]
+    assert read_instructions(tmp_path / "c") == [items[0], items[2], items[1], items[3]]
+    m = write_corpus(tmp_path / "one", items, name="t", split_files=False)
+    assert [f.path for f in m.files] == ["instructions.jsonl"] and read_instructions(tmp_path / "one") == items
+
+
+def test_extra_files_go_into_the_same_swap(tmp_path):
+    ins = [Instruction(id="a", text="go", tokens=("go",), split="train")]
+    report = {"written": 0}
+
+    def counted():
+        for i in ins:
+            report["written"] += 1
+            yield i
+
+    # a report file is asked for once every instruction is written, so it can count them
+    write_corpus(tmp_path / "c", counted(), name="t", extra_files=lambda: {"report.json": json.dumps(report)})
+    assert json.loads((tmp_path / "c" / "report.json").read_text()) == {"written": 1}
+    copied = tmp_path / "notes.txt"
+    copied.write_bytes(b"kept\n")
+    write_corpus(tmp_path / "d", ins, name="t", extra_files=[copied])
+    assert (tmp_path / "d" / "notes.txt").read_bytes() == b"kept\n"
+    before = {p.name: p.read_bytes() for p in (tmp_path / "c").iterdir()}
+    for bad in ("train.jsonl", "manifest.json", "../x.txt"):
+        with pytest.raises(InputError, match="cannot go beside the instruction files"):
+            write_corpus(tmp_path / "c", ins, name="t", extra_files=lambda: {bad: "x"})
+        assert {p.name: p.read_bytes() for p in (tmp_path / "c").iterdir()} == before
+    assert not (tmp_path / "x.txt").exists()
 
 
 @given(instructions())
@@ -90,3 +128,40 @@ def test_a_swap_killed_between_its_renames_is_recovered(tmp_path):
     os.replace(tmp_path / "c", tmp_path / ".c.old")  # as if killed right after moving the old version aside
     assert [i.id for i in read_instructions(tmp_path / "c")] == ["a"]
     assert (tmp_path / "c" / "manifest.json").exists() and not (tmp_path / ".c.old").exists()
+
+
+def test_import_corpus_writes_instructions_report_and_metadata_in_one_swap(tmp_path):
+    from tage_data.converters.base import Converter, CorpusInfo, import_corpus
+
+    class Toy(Converter):
+        def __init__(self, fail: bool = False):
+            self.info = CorpusInfo.from_recipe("huric", name="toy", version="7")
+            self.report, self.fail = {"read": 0}, fail
+
+        def instructions(self):
+            for i in range(3):
+                self.report["read"] += 1
+                yield Instruction(id=f"toy/{i}", text="go", tokens=("go",), split="train")
+
+        def report_files(self):
+            if self.fail:
+                raise OSError("disk full")
+            return {"toy-report.json": json.dumps(self.report)}
+
+    assert import_corpus(Toy(), tmp_path / "c") == {"read": 3}
+    m = read_manifest(tmp_path / "c")
+    assert (m.name, m.version, m.license) == ("toy", "7", "Apache-2.0")  # the recipe's, but for what was overridden
+    assert json.loads((tmp_path / "c" / "toy-report.json").read_text()) == {"read": 3}
+    before = {p.name: p.read_bytes() for p in (tmp_path / "c").iterdir()}
+    with pytest.raises(OSError):
+        import_corpus(Toy(fail=True), tmp_path / "c")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "c").iterdir()} == before
+
+
+def test_a_split_name_that_is_not_a_file_name_is_refused(tmp_path):
+    for split in ("../evil", "a/b", ".hidden"):
+        with pytest.raises(InputError, match="cannot be a file name"):
+            write_corpus(tmp_path / "c", [Instruction(id="a", text="go", tokens=("go",), split=split)], name="t")
+        assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing beside the corpus either
+    write_corpus(tmp_path / "c", [Instruction(id="a", text="go", tokens=("go",), split="valid seen ü")], name="t")
+    assert [p.name for p in (tmp_path / "c").iterdir() if p.suffix == ".jsonl"] == ["valid seen ü.jsonl"]

@@ -4,6 +4,7 @@ they keep and list what they drop."""
 import json
 import sys
 from datetime import datetime, timedelta, timezone
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -13,10 +14,11 @@ from strategies import instructions
 from tage_data.corpus import read_instructions, write_corpus
 from tage_data.errors import InputError, TageError
 from tage_data.exports.conll import export_conll, read_conll
-from tage_data.exports.docbin import export_docbin, read_docbin
+from tage_data.exports.common import ExportReport
+from tage_data.exports.docbin import decode_docbin, encode_docbins, english_vocab, export_docbin, read_docbin
 from tage_data.exports.seq2seq import export_seq2seq, read_seq2seq_export
-from tage_data.model import GroundingLayer, Instruction, Provenance, Span, Status, Task, Argument
-from tage_data.release import instruction_to_seq2seq
+from tage_data.model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Status, Task
+from tage_data.exports.release import instruction_to_seq2seq
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                              HealthCheck.too_slow])
@@ -78,16 +80,42 @@ def by_split(xs):
     return out
 
 
+# Two instructions with every field in use, for the tests through real files (the property tests run in memory).
+FULL = [
+    Instruction(
+        id="t/1", text="put  the red cup", tokens=("put", "the", "red", "cup"),
+        tasks=(Task(span=Span(start=0, end=0), type="Placing", arguments=(
+            Argument(span=Span(start=2, end=3), type="Theme", modifiers=(Modifier(span=Span(start=2, end=2),
+                                                                                  type="isColour"),)),)),),
+        grounding=(GroundingLayer(vocabulary="tage-release@1", tags=("O", "O", "B-cup", "I-cup")),
+                   GroundingLayer(vocabulary="coco@1", tags=("O", "I-cup", "O", "B-cup"))),  # not well-formed BIO
+        split="valid_seen", status=Status.in_progress,
+        provenance=Provenance(corpus="x", original_id="o", file="f.csv", row=3, extra={"a": [1, {"b": None}], "c": 1.5}),
+        annotator="ann", updated_at=datetime(2024, 1, 2, 3, 4, 5, tzinfo=timezone(timedelta(hours=5, minutes=30))),
+        notes=("TG111: checked",)),
+    Instruction(id="t/2", text="go", tokens=("go",)),
+]
+
+
 # --- spaCy DocBin: lossless -------------------------------------------------------------------------------
 
 @SETTINGS
 @given(CORPORA)
-def test_docbin_round_trips_everything(tmp_path_factory, corpus):
-    out = tmp_path_factory.mktemp("docbin") / "out"
-    report = export_docbin(corpus, out)
+def test_docbin_round_trips_everything(corpus):
+    """In memory: the bytes of each .spacy file, as export_docbin writes them and read_docbin reads them."""
+    report = ExportReport()
+    files = encode_docbins(corpus, report)
     assert report.total == len(corpus) and not report.skipped
-    back = list(read_docbin(out)) if corpus else []
+    assert set(files) == {x.split or "instructions" for x in corpus}
+    back = [ins for name, data in files.items() for ins in decode_docbin(data, name)]
     assert by_split(back) == by_split(corpus)
+
+
+def test_docbin_files_carry_every_field(tmp_path):
+    export_docbin(FULL, tmp_path / "out")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["export.json", "instructions.spacy",
+                                                                     "valid_seen.spacy"]
+    assert by_split(list(read_docbin(tmp_path / "out"))) == by_split(FULL)
 
 
 def test_docbin_layout_is_what_spacy_users_expect(tmp_path):
@@ -115,13 +143,23 @@ def test_docbin_layout_is_what_spacy_users_expect(tmp_path):
 
 @SETTINGS
 @given(CORPORA.filter(bool))
-def test_hf_datasets_round_trips_everything(tmp_path_factory, corpus):
+def test_hf_datasets_round_trips_everything(corpus):
+    """In memory: the DatasetDict that export_hf_datasets saves and load_hf_datasets reads."""
+    pytest.importorskip("datasets")
+    from tage_data.exports.hf_datasets import decode_dataset_dict, encode_dataset_dict
+
+    report = ExportReport()
+    dd = encode_dataset_dict(corpus, report)
+    assert report.total == len(corpus) and set(dd) == {x.split or "instructions" for x in corpus}
+    assert by_split(list(decode_dataset_dict(dd, "memory"))) == by_split(corpus)
+
+
+def test_hf_datasets_files_carry_every_field(tmp_path):
     pytest.importorskip("datasets")
     from tage_data.exports.hf_datasets import export_hf_datasets, load_hf_datasets
 
-    out = tmp_path_factory.mktemp("hf") / "out"
-    export_hf_datasets(corpus, out)
-    assert by_split(list(load_hf_datasets(out))) == by_split(corpus)
+    export_hf_datasets(FULL, tmp_path / "out")
+    assert by_split(list(load_hf_datasets(tmp_path / "out"))) == by_split(FULL)
 
 
 def test_hf_datasets_columns(tmp_path):
@@ -140,13 +178,32 @@ def test_hf_datasets_without_the_package_says_how_to_install(tage, tmp_path, mon
     corpus = tmp_path / "c"
     write_corpus(corpus, [Instruction(id="a", text="go", tokens=("go",))], name="c")
     monkeypatch.setitem(sys.modules, "datasets", None)  # what an absent package looks like to import
-    from tage_data.exports.hf_datasets import require_datasets
+    from tage_data.exports.hf_datasets import export_hf_datasets, load_hf_datasets
 
-    with pytest.raises(TageError, match="not installed"):
-        require_datasets()
-    r = tage("export", "hf-datasets", corpus, "-o", tmp_path / "out")
-    assert r.code == 2 and "pip install datasets" in r.err
-    assert not (tmp_path / "out").exists()
+    with pytest.raises(TageError, match="the `hf` extra"):
+        export_hf_datasets([], tmp_path / "out")
+    with pytest.raises(TageError, match="the `hf` extra"):
+        list(load_hf_datasets(tmp_path))
+    for command in (["export", "hf-datasets", corpus], ["import", "hf-datasets", tmp_path]):
+        r = tage(*command, "-o", tmp_path / "out")
+        assert r.code == 2 and "pip install 'tage[hf]'" in r.err, r.err
+        assert not (tmp_path / "out").exists()
+
+
+def test_spacy_without_the_package_says_how_to_install(tage, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "spacy", None)
+    english_vocab.cache_clear()  # built once per process: build it again without spaCy
+    with pytest.raises(TageError, match="the `nlp` extra"):
+        export_docbin([], tmp_path / "out")
+    with pytest.raises(TageError, match="the `nlp` extra"):
+        list(decode_docbin(b"", "x.spacy"))
+    corpus = Path(__file__).resolve().parents[1] / "corpora" / "household" / "corpus"
+    for command in (["export", "spacy", corpus], ["import", "spacy", tmp_path]):
+        r = tage(*command, "-o", tmp_path / "out")
+        assert r.code == 2 and "pip install 'tage[nlp]'" in r.err, r.err
+        assert not (tmp_path / "out").exists()
+    monkeypatch.undo()
+    english_vocab.cache_clear()
 
 
 # --- seq2seq: lossy, round-trips its own view ---------------------------------------------------------------
@@ -276,7 +333,7 @@ def test_cli_exports_and_spacy_import_round_trip(tage, tmp_path):
     assert r.code == 0, r.err
     assert read_instructions(tmp_path / "back") == ins
     r = tage("export", "seq2seq", corpus, "-o", tmp_path / "x", "--format", "csv")
-    assert r.code == 2 and "unknown seq2seq file format" in r.err
+    assert r.code == 2 and "'csv' is not one of" in r.err
 
 
 def test_help_says_what_each_lossy_export_drops(tage):

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tage_data.corpus import read_instructions, write_corpus
+from tage_data.corpus import dump_instruction, read_instructions, write_corpus
 from tage_data.errors import InputError
 from tage_data.grounding import grounding_of, tags_from_chunks
 from tage_data.inventory import load_vocabulary
@@ -249,3 +249,36 @@ def test_bad_corpus_line_names_file_and_line_and_writes_nothing(tmp_path, vocab_
         ground_corpus(src, vocab_path, out)
     assert e.value.file == str(src) and e.value.line == 2
     assert not out.exists() and list(tmp_path.iterdir()) == [src]
+
+
+@pytest.mark.parametrize("split", ["../../X", "ABSOLUTE"])
+def test_a_record_whose_split_is_a_path_writes_nothing_anywhere(tmp_path, vocab_path, split):
+    victim = tmp_path / "victim"
+    write_corpus(victim, [make("put the mug on the sofa", [(2, 2, "Theme")], id="v").model_copy(
+        update={"split": "train"})], name="victim")
+    before = (victim / "train.jsonl").read_bytes()
+    value = str(victim / "train") if split == "ABSOLUTE" else split
+    src = tmp_path / "in.jsonl"
+    good = dump_instruction(make("put the mug on the sofa", [(2, 2, "Theme")], id="a"))
+    src.write_text(good + "\n" + good.replace('"id":"a"', f'"id":"b","split":{json.dumps(value)}') + "\n")
+    out = tmp_path / "a" / "b" / "out"
+    out.parent.mkdir(parents=True)
+    with pytest.raises(InputError) as e:
+        ground_corpus(src, vocab_path, out)
+    assert e.value.file == str(src) and e.value.line == 2 and "cannot be a file name" in e.value.message
+    assert not out.exists() and not (tmp_path / "X.jsonl").exists() and not (tmp_path / "a" / "X.jsonl").exists()
+    assert (victim / "train.jsonl").read_bytes() == before
+
+
+def test_a_vocabulary_file_posing_as_an_installed_one_is_refused(tmp_path):
+    fake = tmp_path / "tage-release.json"
+    fake.write_text(json.dumps({"name": "tage-release", "version": "1",
+                                "classes": [{"name": "cup", "lexicon": ["mug"]}]}))
+    src = tmp_path / "in"
+    write_corpus(src, [make("put the mug on the sofa", [(2, 2, "Theme")], old=[(2, 2, "cup")], id="a")], name="in")
+    with pytest.raises(InputError) as e:
+        ground_corpus(src, str(fake), tmp_path / "out")
+    assert "installed" in e.value.message and e.value.file == str(fake)
+    assert not (tmp_path / "out").exists()
+    r = cli("ground", str(src), "--vocabulary", str(fake), "-o", str(tmp_path / "out"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "not in schemas/vocabularies" not in r.stderr

@@ -313,6 +313,44 @@ def test_output_is_atomic_when_a_mapping_is_broken(tmp_path):
     assert (out / "en.jsonl").read_bytes() == before
 
 
+def test_a_failure_writing_the_report_leaves_the_output_as_it_was(tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    import_huric(FIXTURES, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert "huric-report.json" in before
+
+    def disk_full(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(json, "dumps", disk_full)  # the report is the only JSON the importer writes itself
+    monkeypatch.setattr(json, "dump", disk_full)
+    with pytest.raises(OSError):
+        import_huric(FIXTURES, out, HuricOptions(resolve_pronouns=True))
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    with pytest.raises(OSError):
+        import_huric(FIXTURES, tmp_path / "new")
+    assert not (tmp_path / "new").exists()  # not a corpus without its report
+
+
+def test_cli_vocabulary_option_and_its_short_alias(tage, tmp_path):
+    r = tage("import", "huric", FIXTURES, "-o", tmp_path / "own", "--vocabulary", "huric-types")
+    assert r.code == 0, r.err
+    assert {g.vocabulary.split("@")[0] for i in read_instructions(tmp_path / "own") for g in i.grounding} == {"huric-types"}
+    assert tage("import", "huric", FIXTURES, "-o", tmp_path / "none", "--vocab", "none").code == 0
+    assert all(not i.grounding for i in read_instructions(tmp_path / "none"))
+
+
+def test_the_manifest_says_what_the_recipe_says(tmp_path):
+    from tage_data.corpus import read_manifest
+    from tage_data.recipes import load_recipe
+
+    import_huric(FIXTURES, tmp_path / "out")
+    m, recipe = read_manifest(tmp_path / "out"), load_recipe("huric")
+    assert (m.name, m.description, m.license, m.citation, m.homepage) == (
+        recipe.name, recipe.description, recipe.license, recipe.citation, recipe.homepage)
+    assert m.version == "2.1"
+
+
 # --------------------------------------------------------------------------------------------- the real corpus
 
 real = pytest.mark.skipif(not REAL.is_dir(), reason="HuRIC 2.1 not in ../shared/corpora/huric")

@@ -15,12 +15,12 @@ torch.set_num_threads(1)  # these tiny models gain nothing from more threads, an
 
 from tage_data.corpus import read_instructions, write_corpus, write_jsonl  # noqa: E402
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Task  # noqa: E402
+from tage_data.scoring import score_instructions  # noqa: E402
 from tage_model.checkpoint import build_model, load_model, save_model  # noqa: E402
 from tage_model.config import load_config  # noqa: E402
 from tage_model.data import Labels, collate, encode_instruction  # noqa: E402
 from tage_model.encoders import load_encoder, load_tokenizer  # noqa: E402
 from tage_model.predict import Parser  # noqa: E402
-from tage_model.scoring import score_instructions  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 VOCAB = "tage-release@1"

@@ -2,23 +2,43 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tage_model.scoring import (NONE, Row, SArg, STask, match_tasks, row_from_seq2seq, score_rows)
+from tage_data.codecs.seq2seq import Seq2SeqArgument, Seq2SeqTask
+from tage_data.scoring import NONE, Row, Spans, match_tasks, row_from_seq2seq, score_rows
 
 TASKS = ["placing", "picking", "motion"]
 ARGS = ["theme", "goal", "source"]
 
 
-def task(type_, phrase, *args, span=None):
-    return STask(type_, phrase, tuple(SArg(*a) if len(a) == 3 else SArg(a[0], a[1], a[2], a[3]) for a in args), span)
+@dataclass(frozen=True)
+class T:
+    """A test task: its seq2seq view and where it is (spans default to (0, 0))."""
+
+    task: Seq2SeqTask
+    spans: Spans
+
+    @property
+    def arguments(self):
+        return self.task.arguments
 
 
-def one(gold: list[STask], pred: list[STask], malformed: int = 0, spans: bool = True):
-    return score_rows([Row("r", tuple(gold), has_spans=spans)],
-                      [Row("r", tuple(pred), malformed, has_spans=spans)], TASKS, ARGS)
+def task(type_, phrase, *args, span=(0, 0)):
+    """args: (type, phrase, grounding[, span])."""
+    return T(Seq2SeqTask(type_, phrase, tuple(Seq2SeqArgument(*a[:3]) for a in args)),
+             Spans(span, tuple(a[3] if len(a) == 4 else (0, 0) for a in args)))
+
+
+def row(tasks: list[T], unreadable: int = 0, spans: bool = True) -> Row:
+    return Row("r", tuple(t.task for t in tasks), unreadable, tuple(t.spans for t in tasks) if spans else None)
+
+
+def one(gold: list[T], pred: list[T], unreadable: int = 0, spans: bool = True):
+    return score_rows([row(gold, spans=spans)], [row(pred, unreadable, spans)], TASKS, ARGS)
 
 
 G = [task("placing", "put", ("theme", "book", "book"), ("goal", "table", "table"))]
@@ -61,7 +81,7 @@ def test_task_matching_does_not_depend_on_order():
     gold = [task("picking", "take", ("theme", "cup", "cup")), task("picking", "take", ("theme", "plate", "plate"))]
     for pred in (gold, list(reversed(gold))):
         assert one(gold, pred).as_dict()["f1"] == 1.0
-    pairs = match_tasks(gold, list(reversed(gold)), grounded=False)
+    pairs = match_tasks([t.task for t in gold], [t.task for t in reversed(gold)], grounded=False)
     assert sorted(pairs) == [(0, 1), (1, 0)]
 
 
@@ -78,25 +98,25 @@ def test_unknown_types_are_false_positives():
 def test_malformed_pieces_are_false_positives():
     """Release defect: malformed pieces of a prediction string were silently dropped."""
     row = row_from_seq2seq("placing : put , theme : book :book , goal table :table , source : :unk", "r")
-    assert [a.type for a in row.tasks[0].arguments] == ["theme"] and row.malformed == 2
-    s = score_rows([Row("r", tuple(G))], [row], TASKS, ARGS).as_dict()
+    assert [a.type for a in row.tasks[0].arguments] == ["theme"] and row.unreadable == 2
+    s = score_rows([Row("r", (G[0].task,))], [row], TASKS, ARGS).as_dict()
     assert s["strict"]["pred"] == 3 and s["strict"]["tp"] == 1
     # A task head that cannot be read: the task and each of its arguments are false positives.
     bad = row_from_seq2seq("placing put , theme : book :book", "r")
-    assert bad.tasks == () and bad.malformed == 2
+    assert bad.tasks == () and bad.unreadable == 2
 
 
 def test_a_stray_separator_does_not_zero_a_row():
     """Release defect: one leading ';' zeroed the whole row."""
     row = row_from_seq2seq(" ; placing : put , theme : book :book , goal : table :table", "r")
-    assert row.malformed == 0
-    assert score_rows([Row("r", tuple(G))], [row], TASKS, ARGS).as_dict()["f1"] == 1.0
+    assert row.unreadable == 0
+    assert score_rows([Row("r", (G[0].task,))], [row], TASKS, ARGS).as_dict()["f1"] == 1.0
 
 
 def test_wrong_number_of_predictions_is_an_error():
     """Release defect: fewer predictions than gold rows were silently accepted."""
     with pytest.raises(ValueError, match="1 predictions for 2 gold"):
-        score_rows([Row("a", tuple(G)), Row("b", tuple(G))], [Row("a", tuple(G))])
+        score_rows([row(G), row(G)], [row(G)])
 
 
 def test_per_type_precision_and_recall_are_not_swapped():
@@ -174,6 +194,18 @@ def test_tolerant_reader_reads_what_the_writer_writes(structure):
 
     text = write_seq2seq([Seq2SeqTask(t, p, tuple(Seq2SeqArgument(*a) for a in args)) for t, p, args in structure])
     row = row_from_seq2seq(text, "r")
-    assert row.malformed == 0
+    assert row.unreadable == 0
     assert [(t.type, t.phrase, [(a.type, a.phrase, a.grounding) for a in t.arguments]) for t in row.tasks] == \
         [(t, p, [tuple(a) for a in args]) for t, p, args in structure]
+
+
+def test_case_does_not_matter():
+    """The notation is lowercase, but a model (or a hand-written gold CSV) may not be: the comparison folds case."""
+    pred = row_from_seq2seq("Placing : Put , Theme : Book :Book , goal : TABLE :table", "r")
+    assert pred.unreadable == 0
+    assert score_rows([row(G)], [pred], TASKS, ARGS).as_dict()["f1_grounded"] == 1.0
+
+
+def test_spans_must_line_up_with_the_tasks():
+    with pytest.raises(ValueError, match="spans do not line up"):
+        Row("r", (G[0].task,), spans=(Spans((0, 0), ()),))

@@ -25,7 +25,8 @@ from tage_data.corpus import Manifest, write_corpus  # noqa: E402
 from tage_data.errors import InputError  # noqa: E402
 from tage_data.inventory import DEFAULT_VOCABULARY, load_inventory, load_vocabulary  # noqa: E402
 from tage_data.model import Instruction  # noqa: E402
-from tage_data.release import analyse_row, instruction_to_row, release_files  # noqa: E402
+from tage_data.converters.release import analyse_row, release_files  # noqa: E402
+from tage_data.exports.release import instruction_to_row  # noqa: E402
 
 NAME = "household"
 # Findings that the source has on purpose: one verb governing two object sets ("put the knife and the fork
@@ -34,7 +35,7 @@ DELIBERATE = frozenset({"TG304"})
 SOURCE = HERE / "source"
 OUT = HERE / "corpus"
 DESCRIPTION = ("Household robot instructions written for the tagE toolkit (not taken from any public corpus), "
-               "annotated with tasks, arguments, modifiers and a tage-release@1 grounding layer. "
+               f"annotated with tasks, arguments, modifiers and a {DEFAULT_VOCABULARY} grounding layer. "
                "Small by design: the default data of the demo and the tests.")
 
 

@@ -34,7 +34,11 @@ from typing import Any
 
 from ..corpus import iter_lines
 from ..errors import InputError
+from ..extras import require
+from ..jsonfile import load_json
 from ..model import Instruction, Provenance, Status
+from ..text import identity_key
+from .base import Converter, CorpusInfo, import_corpus
 
 CORPUS = "alfred"
 SPLITS = ("train", "valid_seen", "valid_unseen", "tests_seen", "tests_unseen")
@@ -44,8 +48,10 @@ BATCH = 2000  # sentences per tokenizer batch
 
 #: ``none``: fold only byte-identical sentences; ``space`` (default): trim and collapse whitespace first;
 #: ``punct``: also drop trailing sentence punctuation (``.``, ``!``, ``?``, ``,``, ``;``, ``:``), as in the
-#: tagE release, whose inputs have no final period. Whitespace never reaches the tokens in any mode.
-NORMALISATIONS = ("none", "space", "punct")
+#: tagE release, whose inputs have no final period; ``identity``: fold what ``tage validate`` and ``tage split``
+#: call the same input (:func:`tage_data.text.identity_key`: case, punctuation, hyphens), tokenising the
+#: first occurrence as ``space`` does. Whitespace never reaches the tokens in any mode.
+NORMALISATIONS = ("none", "space", "punct", "identity")
 _TRAILING_PUNCT = re.compile(r"[\s.!?,;:]+$")
 
 DESCRIPTION = ("ALFRED 2.1.0 crowd instructions (task_desc and high_descs) as an unannotated tagE queue, "
@@ -53,6 +59,7 @@ DESCRIPTION = ("ALFRED 2.1.0 crowd instructions (task_desc and high_descs) as an
 CITATION = ("Shridhar, Thomason, Gordon, Bisk, Han, Mottaghi, Zettlemoyer, Fox. ALFRED: A Benchmark for "
             "Interpreting Grounded Instructions for Everyday Tasks. CVPR 2020.")
 HOMEPAGE = "https://github.com/askforalfred/alfred"
+LICENSE = "MIT"  # ALFRED has no recipe in corpora/recipes: until it has one, the manifest says what is declared here
 
 
 @dataclass(frozen=True)
@@ -128,7 +135,8 @@ class ImportReport:
 # --- normalising --------------------------------------------------------------------------------------------
 
 def normalise(raw: str, mode: str = "space") -> str:
-    """The sentence as it is compared for folding (and, whitespace collapsed, tokenised)."""
+    """The sentence as it is tokenised (whitespace collapsed) and, in every mode but ``identity``, compared
+    for folding."""
     if mode == "none":
         return raw
     text = " ".join(raw.split())
@@ -179,14 +187,10 @@ def read_traj_file(path: Path) -> Trial:
     """The language of one ``traj_data.json``."""
     path = Path(path)
     try:
-        data = json.loads(path.read_bytes())
-    except OSError as e:
-        raise InputError(f"cannot read: {e.strerror}", file=str(path)) from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"invalid JSON: {e.msg} (column {e.colno})", file=str(path), line=e.lineno,
-                         fix="re-extract this traj_data.json from the ALFRED release") from None
-    except UnicodeDecodeError:
-        raise InputError("not UTF-8 text", file=str(path)) from None
+        data = load_json(path, what="traj_data.json")
+    except InputError as e:
+        e.fix = e.fix or "re-extract this traj_data.json from the ALFRED release"
+        raise
     if not isinstance(data, dict) or not isinstance(data.get("turk_annotations"), dict):
         raise InputError("no turk_annotations object: not an ALFRED traj_data.json", file=str(path),
                          fix="pass traj_data.json files from ALFRED's json_2.1.0 release, or annotations.jsonl")
@@ -268,6 +272,15 @@ def _key(split: str | None, text: str) -> bytes:
     return hashlib.blake2b(f"{split}\0{text}".encode(), digest_size=16).digest()
 
 
+def _compared(s: Sentence, mode: str, fold: bool) -> tuple[str, bytes] | None:
+    """The sentence's text to tokenise and its folding key; None when nothing is left of it after normalising."""
+    text = normalise(s.raw, mode)
+    same = identity_key(s.raw) if mode == "identity" else text
+    if not text.split() or not same:
+        return None
+    return text, (_key(s.trial.split, same) if fold else _key(None, s.id))
+
+
 def balanced_quotas(sizes: dict[str, int], n: int) -> dict[str, int]:
     """Split ``n`` across groups as evenly as their sizes allow; a small group's unused share goes to the
     others. Left-over single items go to groups in name order, so the result is deterministic."""
@@ -315,11 +328,11 @@ def _survey(path: Path, selection: Selection, mode: str, fold: bool, report: Imp
             continue
         for s in sentences(trial, selection.fields):
             report.selected_by_filter += 1
-            text = normalise(s.raw, mode)
-            if not text.split():
+            compared = _compared(s, mode, fold)
+            if compared is None:
                 report.empty += 1
                 continue
-            key = _key(trial.split, text) if fold else _key(None, s.id)
+            _, key = compared
             n = pool.counts.get(key)
             if n is None:
                 pool.counts[key] = 1
@@ -361,6 +374,7 @@ def _sample(pool: _Pool, selection: Selection) -> set[bytes] | None:
 
 def english_tokenizer():
     """spaCy's rule-based English tokenizer (no statistical model, nothing downloaded)."""
+    require("nlp", "tage import alfred (spaCy's English tokenizer)")
     import spacy
 
     return spacy.blank("en").tokenizer
@@ -459,9 +473,9 @@ def iter_alfred(path: Path | str, selection: Selection = Selection(), *, mode: s
         raise InputError(f"sample size must be at least 1, not {selection.sample}")
     path = Path(path)
     report = report if report is not None else ImportReport()
+    tokenizer = tokenizer or ChunkCachedTokenizer()  # before the first pass: a missing spaCy is said at once
     pool = _survey(path, selection, mode, fold, report)
     chosen = _sample(pool, selection)
-    tokenizer = tokenizer or ChunkCachedTokenizer()
     emitted: set[bytes] = set()
     batch: list[tuple[Sentence, bytes, str]] = []
 
@@ -479,10 +493,10 @@ def iter_alfred(path: Path | str, selection: Selection = Selection(), *, mode: s
         if not selection.keeps(trial):
             continue
         for s in sentences(trial, selection.fields):
-            text = normalise(s.raw, mode)
-            if not text.split():
+            compared = _compared(s, mode, fold)
+            if compared is None:
                 continue
-            key = _key(trial.split, text) if fold else _key(None, s.id)
+            text, key = compared
             if key in emitted or (chosen is not None and key not in chosen):
                 continue
             emitted.add(key)
@@ -493,12 +507,21 @@ def iter_alfred(path: Path | str, selection: Selection = Selection(), *, mode: s
         yield from flush()
 
 
+class AlfredConverter(Converter[ImportReport]):
+    """ALFRED's crowd sentences (see the module docstring) as an annotation queue. Needs the ``nlp`` extra."""
+
+    def __init__(self, path: Path | str, selection: Selection = Selection(), *, mode: str = "space",
+                 fold: bool = True, name: str = CORPUS):
+        self.path, self.selection, self.mode, self.fold = Path(path), selection, mode, fold
+        self.info = CorpusInfo.declared(name, description=DESCRIPTION, license=LICENSE, homepage=HOMEPAGE,
+                                        citation=CITATION)
+        self.report = ImportReport()
+
+    def instructions(self) -> Iterator[Instruction]:
+        return iter_alfred(self.path, self.selection, mode=self.mode, fold=self.fold, report=self.report)
+
+
 def import_alfred(path: Path | str, out: Path | str, selection: Selection = Selection(), *, mode: str = "space",
                   fold: bool = True, name: str = CORPUS) -> ImportReport:
     """Write the queue as a canonical corpus folder at ``out`` (atomically: a failure leaves ``out`` as it was)."""
-    from ..corpus import write_corpus
-
-    report = ImportReport()
-    write_corpus(out, iter_alfred(path, selection, mode=mode, fold=fold, report=report), name=name,
-                 description=DESCRIPTION, license="MIT", homepage=HOMEPAGE, citation=CITATION)
-    return report
+    return import_corpus(AlfredConverter(path, selection, mode=mode, fold=fold, name=name), out)

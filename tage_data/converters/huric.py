@@ -23,16 +23,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..corpus import iter_instructions, write_corpus
 from ..errors import InputError
 from ..grounding import tags_from_chunks
-from ..inventory import load_vocabulary
+from ..inventory import DEFAULT_VOCABULARY, load_vocabulary
+from ..jsonfile import load_json
 from ..resources import schemas_dir
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Status, Task
+from .base import Converter, CorpusInfo, import_corpus
 from .huric_readme import ReadmeTables, read_readme_tables
 from .huric_xml import Frame, FrameElement, HuricExample, HuricFileError, Token, read_hrc
 
 CORPUS = "huric"  # the name of its recipe in corpora/recipes, so `tage stats` finds the reference
+REPORT = "huric-report.json"
 VERSION = "2.1"
 OWN_VOCABULARY = "huric-types"
 SPAN_MODES = ("tage", "huric")
@@ -142,18 +144,9 @@ class HuricMapping:
         return self.languages[lang]
 
 
-def _read_json(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError("mapping file not found", file=str(path)) from None
-    except json.JSONDecodeError as e:
-        raise InputError(f"invalid JSON: {e.msg}", file=str(path), line=e.lineno) from None
-
-
 def load_mapping(path: Path | None = None) -> HuricMapping:
     path = Path(path) if path else schemas_dir() / "mappings" / "huric.json"
-    data = _read_json(path)
+    data = load_json(path, what="mapping file")
     try:
         def frame_rule(name: str, spec: dict) -> FrameRule:
             elements = {k: ElementRule.parse(v, f"{path}: frame {name}, element {k}")
@@ -217,8 +210,8 @@ def load_type_map(vocabulary: str, path: Path | None = None) -> TypeMap:
         return TypeMap(vocab.key, {}, own=True, classes=vocab.class_names)
     vocab = load_vocabulary(vocabulary)
     path = Path(path) if path else schemas_dir() / "mappings" / f"huric-types-{vocab.name}.json"
-    data = _read_json(path)
-    if not isinstance(data.get("types"), dict):
+    data = load_json(path, what="type map")
+    if not isinstance(data, dict) or not isinstance(data.get("types"), dict):
         raise InputError("not a type map (no 'types' object)", file=str(path),
                          fix='a type map is {"vocabulary": "name@version", "types": {"Television": "tv", ...}}')
     named = data.get("vocabulary")
@@ -240,7 +233,7 @@ class HuricOptions:
     spans: str = "tage"  # "tage" or "huric"
     keep_unmapped: bool = False
     resolve_pronouns: bool = False
-    vocabulary: str | None = "tage-release@1"  # None: no grounding layer; "huric-types": the map's own types
+    vocabulary: str | None = DEFAULT_VOCABULARY  # None: no grounding layer; "huric-types": the map's own types
     type_map: Path | None = None
     mapping: Path | None = None
     languages: tuple[str, ...] = ()  # empty: every language found
@@ -666,25 +659,34 @@ def iter_huric(folder: Path, options: HuricOptions, report: HuricReport) -> Iter
                          fix="; ".join(str(p) for p in report.problems[:3]) or None)
 
 
+class HuricConverter(Converter[HuricReport]):
+    """A HuRIC 2.1 folder; ``huric-report.json`` beside the instruction files holds the report, with the
+    counts compared against HuRIC's README (``readme``, default ``FOLDER/README.md``) where there is one."""
+
+    def __init__(self, folder: Path | str, options: HuricOptions = HuricOptions(), readme: Path | None = None):
+        if options.spans not in SPAN_MODES:
+            raise InputError(f"unknown span convention {options.spans!r}", fix="use 'tage' or 'huric'")
+        self.folder, self.options = Path(folder), options
+        self.readme = Path(readme) if readme else self.folder / "README.md"
+        self.info = CorpusInfo.from_recipe(CORPUS, version=VERSION)
+        self.report = HuricReport()
+
+    def instructions(self) -> Iterator[Instruction]:
+        tables = read_readme_tables(self.readme) if self.readme.exists() else None
+        counts = ConvertedCounts()
+        for ins in iter_huric(self.folder, self.options, self.report):
+            counts.add(ins)
+            yield ins
+        self.report.comparison = compare_with_readme(counts, tables)
+
+    def report_files(self) -> dict[str, str]:
+        return {REPORT: json.dumps(self.report.as_dict(), indent=2, ensure_ascii=False) + "\n"}
+
+
 def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions(),
                  readme: Path | None = None) -> HuricReport:
     """Convert a HuRIC folder into a tagE corpus at ``out`` and compare the result with HuRIC's README."""
-    if options.spans not in SPAN_MODES:
-        raise InputError(f"unknown span convention {options.spans!r}", fix="use 'tage' or 'huric'")
-    report = HuricReport()
-    write_corpus(out, iter_huric(folder, options, report), name=CORPUS, version=VERSION,
-                 description="HuRIC 2.1 converted to tagE (tage import huric); one split per language",
-                 license="Apache-2.0",
-                 homepage="https://github.com/crux82/huric")
-    readme = readme or Path(folder) / "README.md"
-    tables = read_readme_tables(readme) if readme.exists() else None
-    report.comparison = compare_with_readme(out, tables)
-    from ..atomic import atomic_write
-
-    with atomic_write(Path(out) / "huric-report.json") as f:
-        json.dump(report.as_dict(), f, indent=2, ensure_ascii=False)
-        f.write("\n")
-    return report
+    return import_corpus(HuricConverter(folder, options, readme), out)
 
 
 # ----------------------------------------------------------------------------------------------- README check
@@ -721,30 +723,34 @@ class ReadmeComparison:
                 "disagreements": [{**d.__dict__, "difference": d.difference} for d in self.disagreements]}
 
 
-def count_converted(corpus: Path) -> dict[str, Counter]:
-    """Counts over a converted corpus, read back from each instruction's HuRIC provenance."""
-    c: dict[str, Counter] = {k: Counter() for k in ("examples", "frames", "frame_sentences", "elements")}
-    for ins in iter_instructions(corpus):
+@dataclass
+class ConvertedCounts:
+    """Counts over the converted instructions, from each one's HuRIC provenance (what the README counts)."""
+
+    examples: Counter = field(default_factory=Counter)  # language -> examples
+    frames: Counter = field(default_factory=Counter)  # (language, frame) -> instances
+    frame_sentences: Counter = field(default_factory=Counter)  # (language, frame) -> examples holding it
+    elements: Counter = field(default_factory=Counter)  # (language, frame, element) -> n
+
+    def add(self, ins: Instruction) -> None:
         extra = ins.provenance.extra if ins.provenance else {}
         lang = extra.get("language")
         if lang is None:
-            continue
-        c["examples"][lang] += 1
+            return
+        self.examples[lang] += 1
         names = set()
         for fr in extra.get("frames", ()):
-            c["frames"][(lang, fr["frame"])] += 1
+            self.frames[(lang, fr["frame"])] += 1
             names.add(fr["frame"])
             for el in fr["elements"]:
-                c["elements"][(lang, fr["frame"], el["element"])] += 1
+                self.elements[(lang, fr["frame"], el["element"])] += 1
         for name in names:
-            c["frame_sentences"][(lang, name)] += 1
-    return c
+            self.frame_sentences[(lang, name)] += 1
 
 
-def compare_with_readme(corpus: Path, tables: ReadmeTables | None) -> ReadmeComparison:
+def compare_with_readme(counts: ConvertedCounts, tables: ReadmeTables | None) -> ReadmeComparison:
     if tables is None:
         return ReadmeComparison(readme_found=False)
-    counts = count_converted(corpus)
     cmp = ReadmeComparison(readme_found=True)
 
     def check(what: str, lang: str, name: str, data: int, readme: int, sentences: int | None = None) -> None:
@@ -756,21 +762,21 @@ def compare_with_readme(corpus: Path, tables: ReadmeTables | None) -> ReadmeComp
                                                   sentences if sentences not in (None, data) else None))
 
     for lang, n in tables.examples.items():
-        check("examples", lang, "", counts["examples"][lang], n)
+        check("examples", lang, "", counts.examples[lang], n)
     for lang, n in tables.frame_types.items():
-        check("frame types", lang, "", len({f for (lg, f) in counts["frames"] if lg == lang}), n)
+        check("frame types", lang, "", len({f for (lg, f) in counts.frames if lg == lang}), n)
     for lang, n in tables.predicates.items():
-        check("predicates", lang, "", sum(v for (lg, _), v in counts["frames"].items() if lg == lang), n)
+        check("predicates", lang, "", sum(v for (lg, _), v in counts.frames.items() if lg == lang), n)
     for lang, n in tables.roles.items():
-        check("roles", lang, "", len({el for (lg, _, el) in counts["elements"] if lg == lang}), n)
+        check("roles", lang, "", len({el for (lg, _, el) in counts.elements if lg == lang}), n)
     for (lang, frame), n in sorted(tables.frames.items()):
-        check("frame", lang, frame, counts["frames"][(lang, frame)], n, counts["frame_sentences"][(lang, frame)])
-    for (lang, frame), n in sorted(counts["frames"].items()):  # frames in the data the README does not list
+        check("frame", lang, frame, counts.frames[(lang, frame)], n, counts.frame_sentences[(lang, frame)])
+    for (lang, frame), n in sorted(counts.frames.items()):  # frames in the data the README does not list
         if lang in tables.languages and (lang, frame) not in tables.frames:
             check("frame", lang, frame, n, 0)
     for key, n in sorted(tables.elements.items()):
-        check("frame element", key[0], f"{key[1]}.{key[2]}", counts["elements"][key], n)
-    for key, n in sorted(counts["elements"].items()):
+        check("frame element", key[0], f"{key[1]}.{key[2]}", counts.elements[key], n)
+    for key, n in sorted(counts.elements.items()):
         if key[0] in tables.languages and key not in tables.elements:
             check("frame element", key[0], f"{key[1]}.{key[2]}", n, 0)
     return cmp

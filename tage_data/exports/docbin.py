@@ -12,7 +12,8 @@
   when it differs from the tokens joined by spaces, and the exact tags of any layer that is not
   well-formed BIO (its chunks cannot say it, e.g. an ``I-x`` with no ``B-x`` before it).
 
-:func:`read_docbin` reads the files back to the same instructions.
+:func:`read_docbin` reads the files back to the same instructions. :func:`encode_docbins` and
+:func:`decode_docbin` are the in-memory cores (instructions <-> the bytes of a ``.spacy`` file) that both wrap.
 """
 
 from __future__ import annotations
@@ -24,9 +25,11 @@ from datetime import datetime
 from pathlib import Path
 
 from ..errors import InputError
+from ..extras import require
 from ..grounding import chunks
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
+from ..splitfiles import by_split
 from .common import ExportReport, check_replaceable, export_folder, span_outside, split_files, split_key, write_info
 
 FORMAT = "spacy"
@@ -59,6 +62,7 @@ def _entry_points_read_once():
 @cache
 def english_vocab():
     """One blank English vocabulary for all Docs (building spacy.blank("en") costs a tenth of a second)."""
+    require("nlp", "spaCy DocBin files")
     import spacy
 
     return spacy.blank("en").vocab
@@ -162,52 +166,57 @@ def instruction_of(doc) -> Instruction:
     )
 
 
+def encode_docbins(instructions: Iterable[Instruction], report: ExportReport, *,
+                   vocabulary: str = DEFAULT_VOCABULARY) -> dict[str, bytes]:
+    """The in-memory core of :func:`export_docbin`: ``{split file stem: the bytes of its .spacy file}``."""
+    vocab = english_vocab()  # first: it says which extra is missing
+    from spacy.tokens import DocBin
+
+    bins: dict[str, DocBin] = {}
+    with _entry_points_read_once():
+        for key, doc in by_split(instructions, lambda ins: doc_of(ins, vocab, vocabulary), report, key=split_key):
+            bins.setdefault(key, DocBin(store_user_data=True)).add(doc)
+        return {key: db.to_bytes() for key, db in bins.items()}
+
+
+def decode_docbin(data: bytes, where: str) -> Iterator[Instruction]:
+    """The in-memory core of :func:`read_docbin`: the instructions of one ``.spacy`` file's bytes."""
+    vocab = english_vocab()  # first: it says which extra is missing
+    from spacy.tokens import DocBin
+
+    with _entry_points_read_once():
+        try:
+            db = DocBin().from_bytes(data)
+        except ValueError as e:
+            raise InputError(f"not a spaCy DocBin file: {e}", file=where) from None
+        for i, doc in enumerate(db.get_docs(vocab), 1):
+            try:
+                yield instruction_of(doc)
+            except (KeyError, ValueError, TypeError) as e:
+                raise InputError(f"Doc {i} cannot be read back: {e}", file=where) from None
+
+
 def export_docbin(instructions: Iterable[Instruction], out: Path | str, *,
                   vocabulary: str = DEFAULT_VOCABULARY) -> ExportReport:
     """Write ``<split>.spacy`` files; ``vocabulary`` names the grounding layer that becomes ``doc.ents``."""
+    require("nlp", "spaCy DocBin files")
     import spacy
-    from spacy.tokens import DocBin
 
     check_replaceable(out, FORMAT)
-    vocab = english_vocab()
-    bins: dict[str, DocBin] = {}
     report = ExportReport()
-    with _entry_points_read_once():
-        _fill_bins(instructions, vocab, vocabulary, bins, report)
-        with export_folder(out, FORMAT) as tmp:
-            for key, db in bins.items():
-                db.to_disk(tmp / f"{key}{SUFFIX}")
-            write_info(tmp, FORMAT, report, DROPS, ents=vocabulary, spacy_version=spacy.__version__)
+    files = encode_docbins(instructions, report, vocabulary=vocabulary)
+    with export_folder(out, FORMAT) as tmp:
+        for key, data in files.items():
+            (tmp / f"{key}{SUFFIX}").write_bytes(data)
+        write_info(tmp, FORMAT, report, DROPS, ents=vocabulary, spacy_version=spacy.__version__)
     return report
-
-
-def _fill_bins(instructions, vocab, vocabulary, bins, report) -> None:
-    from spacy.tokens import DocBin
-
-    for ins in instructions:
-        try:
-            doc = doc_of(ins, vocab, vocabulary)
-        except ValueError as e:
-            report.skipped.append((ins.id, str(e)))
-            continue
-        key = split_key(ins.split)
-        bins.setdefault(key, DocBin(store_user_data=True)).add(doc)
-        report.written[key] += 1
 
 
 def read_docbin(path: Path | str) -> Iterator[Instruction]:
     """The instructions of an export folder (or one ``.spacy`` file)."""
-    from spacy.tokens import DocBin
-
-    vocab = english_vocab()
-    with _entry_points_read_once():
-        for file in split_files(Path(path), SUFFIX, FORMAT):
-            try:
-                db = DocBin().from_disk(file)
-            except (OSError, ValueError) as e:
-                raise InputError(f"not a spaCy DocBin file: {e}", file=str(file)) from None
-            for i, doc in enumerate(db.get_docs(vocab), 1):
-                try:
-                    yield instruction_of(doc)
-                except (KeyError, ValueError, TypeError) as e:
-                    raise InputError(f"Doc {i} cannot be read back: {e}", file=str(file)) from None
+    for file in split_files(Path(path), SUFFIX, FORMAT):
+        try:
+            data = file.read_bytes()
+        except OSError as e:
+            raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
+        yield from decode_docbin(data, str(file))

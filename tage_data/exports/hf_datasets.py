@@ -4,9 +4,10 @@ Columns: ``id``, ``text``, ``tokens``, ``tasks`` (list of {start, end, type, arg
 type, modifiers: list of {start, end, type}}}), ``grounding`` (list of {vocabulary, tags}), ``split``,
 ``status``, ``provenance`` (the Provenance as a JSON string: its ``extra`` is a free dictionary that Arrow
 cannot type), ``annotator``, ``updated_at`` (ISO 8601) and ``notes``. Spans are 0-based and inclusive, as in
-the canonical format. :func:`load_hf_datasets` reads it back to the same instructions.
+the canonical format. :func:`load_hf_datasets` reads it back to the same instructions;
+:func:`encode_dataset_dict` and :func:`decode_dataset_dict` are the in-memory cores both wrap.
 
-The ``datasets`` package is optional and imported only here, when used.
+The ``datasets`` package (the ``hf`` extra) is optional and imported only here, when used.
 """
 
 from __future__ import annotations
@@ -17,8 +18,10 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from ..errors import InputError, TageError
+from ..errors import InputError
+from ..extras import import_module
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
+from ..splitfiles import group_by_split
 from .common import ExportReport, check_replaceable, export_folder, split_key, write_info
 
 FORMAT = "hf-datasets"
@@ -26,12 +29,9 @@ DROPS = "nothing: every field of every instruction is kept"
 _SPLIT_NAME = re.compile(r"\w+(\.\w+)*")
 
 
-def require_datasets():
-    try:
-        import datasets
-    except ImportError:
-        raise TageError("the Hugging Face `datasets` package is not installed (it is optional)",
-                        fix="pip install datasets   (then run the command again)") from None
+def require_datasets(what: str = "a Hugging Face DatasetDict"):
+    """The ``datasets`` module (the ``hf`` extra), or :class:`~tage_data.extras.MissingExtraError`."""
+    datasets = import_module("datasets", "hf", what)
     if hasattr(datasets, "disable_progress_bars"):
         datasets.disable_progress_bars()
     return datasets
@@ -97,20 +97,38 @@ def dataset_split_name(split: str | None) -> str:
     return key
 
 
-def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str) -> ExportReport:
-    """Save a DatasetDict at ``out``. Rows of a split are held in memory until it is built."""
+def encode_dataset_dict(instructions: Iterable[Instruction], report: ExportReport):
+    """The in-memory core of :func:`export_hf_datasets`: a ``DatasetDict``, one ``Dataset`` per split."""
     datasets = require_datasets()
-    check_replaceable(out, FORMAT)
-    rows: dict[str, list[dict]] = {}
-    for ins in instructions:
-        rows.setdefault(dataset_split_name(ins.split), []).append(row_of(ins))
-    report = ExportReport()
+    rows = group_by_split(instructions, row_of, report, key=dataset_split_name)
     feats = features(datasets)
-    dd = datasets.DatasetDict({
+    return datasets.DatasetDict({
         name: datasets.Dataset.from_dict({col: [r[col] for r in split_rows] for col in feats}, features=feats)
         for name, split_rows in rows.items()})
-    for name, split_rows in rows.items():
-        report.written[name] = len(split_rows)
+
+
+def decode_dataset_dict(dd, where: str) -> Iterator[Instruction]:
+    """The in-memory core of :func:`load_hf_datasets`: the instructions of a ``DatasetDict`` (or one
+    ``Dataset``) with these columns, split by split."""
+    datasets = require_datasets()
+    parts = dd.values() if isinstance(dd, datasets.DatasetDict) else [dd]
+    for ds in parts:
+        missing = [c for c in ("id", "text", "tokens", "tasks", "grounding") if c not in ds.column_names]
+        if missing:
+            raise InputError(f"dataset lacks the columns {', '.join(missing)}", file=where)
+        for i, row in enumerate(ds):
+            try:
+                yield instruction_of(row)
+            except (KeyError, ValueError, TypeError) as e:
+                raise InputError(f"row {i} is not a tagE instruction: {e}", file=where) from None
+
+
+def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str) -> ExportReport:
+    """Save a DatasetDict at ``out``. Rows of a split are held in memory until it is built."""
+    datasets = require_datasets("tage export hf-datasets")
+    check_replaceable(out, FORMAT)
+    report = ExportReport()
+    dd = encode_dataset_dict(instructions, report)
     with export_folder(out, FORMAT) as tmp:
         dd.save_to_disk(str(tmp / "dataset"))
         write_info(tmp, FORMAT, report, DROPS, datasets_version=datasets.__version__)
@@ -119,7 +137,7 @@ def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str) -> 
 
 def load_hf_datasets(path: Path | str) -> Iterator[Instruction]:
     """The instructions of an export folder (or of any DatasetDict folder with these columns), split by split."""
-    datasets = require_datasets()
+    datasets = require_datasets("tage import hf-datasets")
     path = Path(path)
     target = path / "dataset" if (path / "dataset").is_dir() else path
     try:
@@ -127,13 +145,4 @@ def load_hf_datasets(path: Path | str) -> Iterator[Instruction]:
     except FileNotFoundError as e:
         raise InputError(f"not a saved Hugging Face dataset: {e}", file=str(path),
                          fix="pass a folder written by `tage export hf-datasets`") from None
-    parts = dd.values() if isinstance(dd, datasets.DatasetDict) else [dd]
-    for ds in parts:
-        missing = [c for c in ("id", "text", "tokens", "tasks", "grounding") if c not in ds.column_names]
-        if missing:
-            raise InputError(f"dataset lacks the columns {', '.join(missing)}", file=str(path))
-        for i, row in enumerate(ds):
-            try:
-                yield instruction_of(row)
-            except (KeyError, ValueError, TypeError) as e:
-                raise InputError(f"row {i} is not a tagE instruction: {e}", file=str(target)) from None
+    yield from decode_dataset_dict(dd, str(target))

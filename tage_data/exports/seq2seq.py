@@ -16,7 +16,7 @@ from ..codecs.seq2seq import Seq2SeqTask, parse_seq2seq, write_seq2seq
 from ..errors import InputError, ParseError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
-from ..release import instruction_to_seq2seq
+from .release import instruction_to_seq2seq
 from .common import ExportReport, export_folder, read_info, span_outside, split_files, split_key, write_info
 
 FORMAT = "seq2seq"

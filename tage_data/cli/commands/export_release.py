@@ -5,20 +5,21 @@ from typing import Annotated
 
 import typer
 
-from .. import msg
 from ..app import export_app
+from ..options import DEFAULT_VOCABULARY, output_option, vocabulary_option
+from ._export_report import report_export
 
 
 @export_app.command("tage-release")
 def export_tage_release(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Folder for <split>.csv files.")],
-    vocabulary: Annotated[str, typer.Option(help="Grounding layer for the seq2seq column's labels.")] = "tage-release@1",
+    output: Annotated[Path, output_option("Folder for <split>.csv files (each replaced atomically).")],
+    vocabulary: Annotated[str, vocabulary_option("Grounding layer for the seq2seq column's labels.")] = DEFAULT_VOCABULARY,
 ) -> None:
     """Write the release CSV format (input, tage_output, seq2seq_output). Modifiers survive in tage_output;
-    grounding layers other than --vocabulary are dropped."""
+    grounding layers other than --vocabulary are dropped. Instructions a row cannot hold (a phrase with ',', ';'
+    or ':', a span past the last token) are skipped and listed."""
     from ...corpus import iter_instructions
-    from ...release import export_release
+    from ...exports.release import SUFFIX, export_release
 
-    counts = export_release(iter_instructions(corpus), output, vocabulary)
-    msg.good(f"wrote {', '.join(f'{s}.csv ({n} rows)' for s, n in counts.items())} to {output}")
+    report_export(export_release(iter_instructions(corpus), output, vocabulary), output, SUFFIX)

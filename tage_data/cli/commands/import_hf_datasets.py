@@ -5,21 +5,23 @@ from typing import Annotated
 
 import typer
 
+from ...extras import require
 from .. import msg
 from ..app import import_app
+from ..options import output_option
 
 
 @import_app.command("hf-datasets")
 def import_hf_datasets(
     path: Annotated[Path, typer.Argument(help="A folder written by `tage export hf-datasets`.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     name: Annotated[str, typer.Option(help="Corpus name for the manifest.")] = "hf-datasets-import",
 ) -> None:
     """Read a DatasetDict written by `tage export hf-datasets` back into a canonical corpus (lossless).
-    Needs the optional `datasets` package."""
-    from ...corpus import write_corpus
-    from ...exports.hf_datasets import load_hf_datasets, require_datasets
+    Needs the `hf` extra (Hugging Face datasets)."""
+    require("hf", "tage import hf-datasets")
+    from ...converters.base import import_corpus
+    from ...converters.hf_datasets import DatasetDictConverter
 
-    require_datasets()
-    m = write_corpus(output, load_hf_datasets(path), name=name)
-    msg.good(f"wrote {sum(f.instructions for f in m.files)} instructions to {output}")
+    r = import_corpus(DatasetDictConverter(path, name=name), output)
+    msg.good(f"wrote {r.total} instructions to {output}")

@@ -7,12 +7,13 @@ import typer
 
 from .. import msg
 from ..app import import_app
+from ..options import DEFAULT_VOCABULARY, output_option, vocabulary_option
 
 
 @import_app.command("huric")
 def import_huric(
     folder: Annotated[Path, typer.Argument(help="The HuRIC 2.1 folder (en/<subset>/*.hrc and it/*.hrc).")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     spans: Annotated[str, typer.Option(help="Argument spans: 'tage' (head noun phrase, no determiner, spatial "
                                             "words as modifiers) or 'huric' (HuRIC's whole constituents).")] = "tage",
     keep_unmapped: Annotated[bool, typer.Option("--keep-unmapped", help="Keep frames and elements with no tagE "
@@ -20,11 +21,11 @@ def import_huric(
                                                 "reports them as unknown types).")] = False,
     resolve_pronouns: Annotated[bool, typer.Option("--resolve-pronouns", help="Point pronoun arguments ('it', "
                                                    "'them') at their antecedent, as tagE annotates them.")] = False,
-    vocabulary: Annotated[str, typer.Option("--vocab", help="Detector vocabulary of the grounding layer; "
-                                            "'huric-types' keeps the semantic-map types; 'none' writes no layer.")]
-    = "tage-release@1",
+    vocabulary: Annotated[str, vocabulary_option("Detector vocabulary of the grounding layer; 'huric-types' "
+                                                 "keeps the semantic-map types; 'none' writes no layer.")]
+    = DEFAULT_VOCABULARY,
     type_map: Annotated[Path | None, typer.Option(help="Entity type -> detector class file (default: "
-                                                  "schemas/mappings/huric-types-<vocab>.json).")] = None,
+                                                  "schemas/mappings/huric-types-<vocabulary>.json).")] = None,
     mapping: Annotated[Path | None, typer.Option(help="Frame/element mapping file (default: "
                                                  "schemas/mappings/huric.json).")] = None,
     language: Annotated[list[str] | None, typer.Option("--language", "-l", help="Only this language (en, it); "
@@ -34,14 +35,15 @@ def import_huric(
 ) -> None:
     """Convert HuRIC 2.1 into a tagE corpus. Broken or unsafe files are reported and skipped (exit 1);
     the rest converts. A report (huric-report.json) compares the result with HuRIC's README tables."""
-    from ...converters.huric import SPAN_MODES, HuricOptions, import_huric as run
+    from ...converters.base import import_corpus
+    from ...converters.huric import REPORT, SPAN_MODES, HuricConverter, HuricOptions
 
     if spans not in SPAN_MODES:
         msg.fail(f"unknown --spans {spans!r}", fix="use --spans tage or --spans huric")
     options = HuricOptions(spans=spans, keep_unmapped=keep_unmapped, resolve_pronouns=resolve_pronouns,
                            vocabulary=None if vocabulary == "none" else vocabulary, type_map=type_map,
                            mapping=mapping, languages=tuple(language or ()))
-    r = run(folder, output, options, readme=readme)
+    r = import_corpus(HuricConverter(folder, options, readme), output)
     langs = ", ".join(f"{k} {v}" for k, v in sorted(r.examples.items()))
     msg.good(f"converted {r.converted} of {r.files} files ({langs}) into {output}")
     dropped = sum(r.frames_unmapped.values())
@@ -64,7 +66,7 @@ def import_huric(
             msg.warn(f"README disagrees: {d}")
     elif c is not None:
         msg.warn("no README.md found: counts not compared (pass --readme)")
-    msg.info(f"report: {output / 'huric-report.json'}")
+    msg.info(f"report: {output / REPORT}")
     for p in r.problems:
         msg.error(str(p))
     if r.problems:

@@ -7,23 +7,25 @@ import typer
 
 from .. import msg
 from ..app import import_app
+from ..options import output_option
 
 
 @import_app.command("tage-release")
 def import_tage_release(
     folder: Annotated[Path, typer.Argument(help="The release folder (holding data/train.csv, dev.csv, test.csv).")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     name: Annotated[str, typer.Option(help="Corpus name for the manifest, ids and provenance (for other "
                                       "corpora in the release's CSV format).")] = "tage-release",
 ) -> None:
     """Import the tagE release CSVs: repairs only what is unambiguous, logs each repair in repairs.jsonl,
     and keeps rows that need a person with status needs_review."""
-    from ...release import import_release
+    from ...converters.base import import_corpus
+    from ...converters.release import REPAIR_LOG, ReleaseConverter
 
-    r = import_release(folder, output, name=name)
+    r = import_corpus(ReleaseConverter(folder, name=name), output)
     splits = ", ".join(f"{s} {n}" for s, n in r.by_split.items())
     msg.good(f"imported {r.rows} instructions ({splits}) into {output}")
-    msg.info(f"{r.repairs} repairs in {r.repaired_rows} rows; log: {output / 'repairs.jsonl'}")
+    msg.info(f"{r.repairs} repairs in {r.repaired_rows} rows; log: {output / REPAIR_LOG}")
     if r.needs_review:
         msg.warn(f"{len(r.needs_review)} rows kept with status needs_review: {', '.join(r.needs_review[:10])}"
                  + (" …" if len(r.needs_review) > 10 else ""))

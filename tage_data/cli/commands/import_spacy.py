@@ -5,19 +5,23 @@ from typing import Annotated
 
 import typer
 
+from ...extras import require
 from .. import msg
 from ..app import import_app
+from ..options import output_option
 
 
 @import_app.command("spacy")
 def import_spacy(
     path: Annotated[Path, typer.Argument(help="A folder written by `tage export spacy`, or one of its .spacy files.")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="Corpus folder to write (replaced atomically).")],
+    output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     name: Annotated[str, typer.Option(help="Corpus name for the manifest.")] = "spacy-import",
 ) -> None:
-    """Read spaCy DocBin files written by `tage export spacy` back into a canonical corpus (lossless)."""
-    from ...corpus import write_corpus
-    from ...exports.docbin import read_docbin
+    """Read spaCy DocBin files written by `tage export spacy` back into a canonical corpus (lossless).
+    Needs the `nlp` extra."""
+    require("nlp", "tage import spacy")
+    from ...converters.base import import_corpus
+    from ...converters.docbin import DocBinConverter
 
-    m = write_corpus(output, read_docbin(path), name=name)
-    msg.good(f"wrote {sum(f.instructions for f in m.files)} instructions to {output}")
+    r = import_corpus(DocBinConverter(path, name=name), output)
+    msg.good(f"wrote {r.total} instructions to {output}")

@@ -1,13 +1,14 @@
 """Scores of predicted instructions against gold — the paper's strict F1 and a stricter span-exact score.
 
-Pure Python (no torch), so ``tage evaluate --pred`` works without the model dependencies.
+Pure Python (no torch), so ``tage evaluate --pred`` works with the core alone.
 
-**Strict F1** (the paper's table, as the release's scorer defines it), over the seq2seq view: lowercased
-types and phrases, each argument with its grounding (``unk`` counts as a label). A predicted task *matches*
-a gold task when type and phrase are equal; only arguments are counted: an argument is a hit when it sits
-in a matched task and its (type, phrase) — or (type, phrase, grounding) "with grounding" — equals an
-argument of that gold task. Precision = hits / predicted arguments, recall = hits / gold arguments.
-What the release's scorer gets wrong, and what we do instead:
+**Strict F1** (the paper's table, as the release's scorer defines it), over the seq2seq view
+(:class:`~tage_data.codecs.seq2seq.Seq2SeqTask`): lowercased types, phrases and groundings, each argument with
+its grounding (``unk`` counts as a label). A predicted task *matches* a gold task when type and phrase are
+equal; only arguments are counted: an argument is a hit when it sits in a matched task and its (type, phrase)
+— or (type, phrase, grounding) "with grounding" — equals an argument of that gold task. Precision = hits /
+predicted arguments, recall = hits / gold arguments. What the release's scorer gets wrong, and what we do
+instead:
 
 * a gold argument can be hit repeatedly      -> each gold argument (and gold task) is matched at most once;
 * greedy task matching depends on order      -> among tasks with equal (type, phrase), the assignment
@@ -23,87 +24,64 @@ What the release's scorer gets wrong, and what we do instead:
 
 from __future__ import annotations
 
-import re
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
-from tage_data.grounding import grounding_of
-from tage_data.model import Instruction
+from .codecs.seq2seq import Seq2SeqArgument, Seq2SeqTask, scan_seq2seq
+from .inventory import DEFAULT_VOCABULARY
+from .model import Instruction
+from .exports.release import instruction_to_seq2seq
 
 NONE = "None"  # the confusion matrix's row / column for a missed or spurious task
 
 
-@dataclass(frozen=True)
-class SArg:
-    type: str
-    phrase: str
-    grounding: str
-    span: tuple[int, int] | None = None
+class Spans(NamedTuple):
+    """Where a task and its arguments are in the tokens (0-based, inclusive), in the task's argument order."""
 
-
-@dataclass(frozen=True)
-class STask:
-    type: str
-    phrase: str
-    arguments: tuple[SArg, ...] = ()
-    span: tuple[int, int] | None = None
+    task: tuple[int, int]
+    arguments: tuple[tuple[int, int], ...]
 
 
 @dataclass(frozen=True)
 class Row:
-    """One instruction as the scorer sees it. ``malformed``: unreadable pieces of a prediction."""
+    """One instruction as the scorer sees it: its seq2seq view, case-folded. ``unreadable``: tasks and arguments
+    of a prediction that could not be read (false positives); ``spans``: one per task, None when the source
+    has none (a seq2seq string)."""
 
     id: str
-    tasks: tuple[STask, ...]
-    malformed: int = 0
-    has_spans: bool = True
+    tasks: tuple[Seq2SeqTask, ...]
+    unreadable: int = 0
+    spans: tuple[Spans, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.spans is not None and (len(self.spans) != len(self.tasks) or any(
+                len(s.arguments) != len(t.arguments) for s, t in zip(self.spans, self.tasks))):
+            raise ValueError(f"row {self.id}: spans do not line up with the tasks")
+
+    @property
+    def has_spans(self) -> bool:
+        return self.spans is not None
 
 
-def row_from_instruction(ins: Instruction, vocabulary: str = "tage-release@1", unknown: str = "unk") -> Row:
-    layer = ins.layer(vocabulary)
-    low = [t.lower() for t in ins.tokens]
-
-    def phrase(s) -> str:
-        return " ".join(low[s.start: s.end + 1])
-
-    tasks = tuple(
-        STask(t.type.lower(), phrase(t.span),
-              tuple(SArg(a.type.lower(), phrase(a.span), grounding_of(layer, a.span, unknown), (a.span.start, a.span.end))
-                    for a in t.arguments),
-              (t.span.start, t.span.end))
-        for t in ins.tasks)
-    return Row(ins.id, tasks)
+def _folded(tasks: Iterable[Seq2SeqTask]) -> tuple[Seq2SeqTask, ...]:
+    """The comparison is case-blind (the notation is lowercase; gold and a model may not be)."""
+    return tuple(Seq2SeqTask(t.type.lower(), t.phrase.lower(), tuple(
+        Seq2SeqArgument(a.type.lower(), a.phrase.lower(), a.grounding.lower()) for a in t.arguments)) for t in tasks)
 
 
-_TYPE_PHRASE = re.compile(r"^\s*([a-z_][a-z0-9_]*)\s*:\s*(\S.*?)\s*$")
+def row_from_instruction(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY, unknown: str = "unk") -> Row:
+    spans = tuple(Spans((t.span.start, t.span.end), tuple((a.span.start, a.span.end) for a in t.arguments))
+                  for t in ins.tasks)
+    return Row(ins.id, _folded(instruction_to_seq2seq(ins, vocabulary, unknown)), spans=spans)
 
 
 def row_from_seq2seq(text: str, id: str) -> Row:
-    """A prediction in the release's seq2seq notation, read tolerantly: every element that cannot be read is
-    counted (``malformed``) instead of dropped, and an element of a malformed task is a prediction too."""
-    tasks: list[STask] = []
-    malformed = 0
-    for piece in text.split(";"):
-        if not piece.strip():
-            continue  # an empty piece (e.g. a stray leading ';') predicts nothing
-        head, *elements = piece.split(",")
-        m = _TYPE_PHRASE.match(head.lower())
-        args = []
-        for el in elements:
-            if not el.strip():
-                continue
-            am = _TYPE_PHRASE.match(el.lower())
-            phrase, colon, grounding = am.group(2).rpartition(":") if am else ("", "", "")
-            if not am or not colon or not phrase.strip() or not re.fullmatch(r"\S+", grounding.strip()):
-                malformed += 1
-                continue
-            args.append(SArg(am.group(1), " ".join(phrase.split()), grounding.strip()))
-        if m is None or ":" in m.group(2):
-            malformed += 1 + len(args)  # the task and all its arguments are unreadable predictions
-            continue
-        tasks.append(STask(m.group(1), " ".join(m.group(2).split()), tuple(args)))
-    return Row(id, tuple(tasks), malformed, has_spans=False)
+    """A prediction in the release's seq2seq notation, read tolerantly (:func:`scan_seq2seq`): every task or
+    argument that cannot be read is counted (``unreadable``) instead of dropped."""
+    scan = scan_seq2seq(text)
+    return Row(id, _folded(scan.tasks), scan.unreadable)
 
 
 # -- counting ---------------------------------------------------------------------------------------------
@@ -136,18 +114,18 @@ class PRF:
                 "tp": self.tp, "pred": self.pred, "gold": self.gold}
 
 
-def _arg_key(a: SArg, grounded: bool) -> tuple:
+def _arg_key(a: Seq2SeqArgument, grounded: bool) -> tuple:
     return (a.type, a.phrase, a.grounding) if grounded else (a.type, a.phrase)
 
 
-def _hits(gold: STask, pred: STask, grounded: bool, known_args: frozenset[str] | None) -> Counter:
+def _hits(gold: Seq2SeqTask, pred: Seq2SeqTask, grounded: bool, known_args: frozenset[str] | None) -> Counter:
     """Argument hits between two matched tasks: a multiset intersection (each gold argument once)."""
     g = Counter(_arg_key(a, grounded) for a in gold.arguments)
     p = Counter(_arg_key(a, grounded) for a in pred.arguments if known_args is None or a.type in known_args)
     return g & p
 
 
-def match_tasks(gold: Sequence[STask], pred: Sequence[STask], grounded: bool,
+def match_tasks(gold: Sequence[Seq2SeqTask], pred: Sequence[Seq2SeqTask], grounded: bool,
                 known_tasks: frozenset[str] | None = None, known_args: frozenset[str] | None = None) -> list[tuple[int, int]]:
     """Pairs (gold index, pred index) of equal (type, phrase), each index used once, maximising argument hits.
 
@@ -234,7 +212,7 @@ def score_row(gold: Row, pred: Row, scores: Scores, known_tasks: frozenset[str] 
               known_args: frozenset[str] | None = None) -> None:
     scores.instructions += 1
     for grounded, total in ((False, scores.strict), (True, scores.strict_grounded)):
-        row = PRF(pred=sum(len(t.arguments) for t in pred.tasks) + pred.malformed,
+        row = PRF(pred=sum(len(t.arguments) for t in pred.tasks) + pred.unreadable,
                   gold=sum(len(t.arguments) for t in gold.tasks))
         for t in gold.tasks:
             _per(scores.per_task_type, t.type, grounded).gold += len(t.arguments)
@@ -260,13 +238,13 @@ def score_row(gold: Row, pred: Row, scores: Scores, known_tasks: frozenset[str] 
 
 def _span_items(row: Row, grounded: bool, known_tasks, known_args) -> tuple[Counter, Counter]:
     tasks, args = Counter(), Counter()
-    for t in row.tasks:
+    for t, where in zip(row.tasks, row.spans):
         ok_task = known_tasks is None or t.type in known_tasks
-        tasks[(t.span, t.type if ok_task else None)] += 1
-        for a in t.arguments:
+        tasks[(where.task, t.type if ok_task else None)] += 1
+        for a, span in zip(t.arguments, where.arguments):
             ok = ok_task and (known_args is None or a.type in known_args)
-            key = (t.span, t.type, a.span, a.type) + ((a.grounding,) if grounded else ())
-            args[key if ok else (None, id(a))] += 1  # an unknown type never matches
+            key = (where.task, t.type, span, a.type) + ((a.grounding,) if grounded else ())
+            args[key if ok else (None, len(args))] += 1  # an unknown type never matches: a key of its own
     return tasks, args
 
 
@@ -275,7 +253,7 @@ def _score_spans(gold: Row, pred: Row, scores: Scores, known_tasks, known_args) 
         gt, ga = _span_items(gold, grounded, None, None)
         pt, pa = _span_items(pred, grounded, known_tasks, known_args)
         task_hits, arg_hits = sum((gt & pt).values()), sum((ga & pa).values())
-        total.add(PRF(task_hits + arg_hits, sum(pt.values()) + sum(pa.values()) + pred.malformed,
+        total.add(PRF(task_hits + arg_hits, sum(pt.values()) + sum(pa.values()) + pred.unreadable,
                       sum(gt.values()) + sum(ga.values())))
         if not grounded:
             scores.span_tasks.add(PRF(task_hits, sum(pt.values()), sum(gt.values())))
@@ -283,12 +261,14 @@ def _score_spans(gold: Row, pred: Row, scores: Scores, known_tasks, known_args) 
 
 def _confuse(gold: Row, pred: Row, scores: Scores) -> None:
     """Pair tasks by span (by phrase when a side has no spans); same type preferred; misses pair with None."""
-    def where(t: STask):
-        return t.span if gold.has_spans and pred.has_spans else t.phrase
+    by_span = gold.has_spans and pred.has_spans
+
+    def where(row: Row, i: int):
+        return row.spans[i].task if by_span else row.tasks[i].phrase
 
     free = list(range(len(pred.tasks)))
-    for g in gold.tasks:
-        cands = [p for p in free if where(pred.tasks[p]) == where(g)]
+    for gi, g in enumerate(gold.tasks):
+        cands = [p for p in free if where(pred, p) == where(gold, gi)]
         if cands:
             p = next((p for p in cands if pred.tasks[p].type == g.type), cands[0])
             free.remove(p)
@@ -301,7 +281,7 @@ def _confuse(gold: Row, pred: Row, scores: Scores) -> None:
 
 def score_rows(gold: Iterable[Row], pred: Iterable[Row], known_tasks: Iterable[str] | None = None,
                known_args: Iterable[str] | None = None) -> Scores:
-    """Score aligned rows. ``known_*``: the valid (lowercased) type names; other predicted types never hit."""
+    """Score aligned rows. ``known_*``: the valid type names; other predicted types never hit."""
     gold, pred = list(gold), list(pred)
     if len(gold) != len(pred):
         raise ValueError(f"{len(pred)} predictions for {len(gold)} gold instructions")
@@ -313,11 +293,16 @@ def score_rows(gold: Iterable[Row], pred: Iterable[Row], known_tasks: Iterable[s
     return scores
 
 
-def score_instructions(gold: Sequence[Instruction], pred: Sequence[Instruction],
-                       vocabulary: str = "tage-release@1") -> Scores:
-    """Score aligned instruction lists with the inventory's types as the known types."""
-    from tage_data.inventory import load_inventory
+def score_inventory_rows(gold: Iterable[Row], pred: Iterable[Row]) -> Scores:
+    """:func:`score_rows` with the inventory's task and argument types as the known types."""
+    from .inventory import load_inventory
 
     inv = load_inventory()
-    return score_rows([row_from_instruction(i, vocabulary) for i in gold],
-                      [row_from_instruction(i, vocabulary) for i in pred], inv.task_types, inv.argument_types)
+    return score_rows(gold, pred, inv.task_types, inv.argument_types)
+
+
+def score_instructions(gold: Sequence[Instruction], pred: Sequence[Instruction],
+                       vocabulary: str = DEFAULT_VOCABULARY) -> Scores:
+    """Score aligned instruction lists with the inventory's types as the known types."""
+    return score_inventory_rows([row_from_instruction(i, vocabulary) for i in gold],
+                                [row_from_instruction(i, vocabulary) for i in pred])

@@ -1,45 +1,34 @@
-"""The tagE release CSV <-> the data model: one analysis shared by the validator and the importer.
+"""The tagE release CSVs -> the data model: one analysis shared by the validator and the importer.
 
 :func:`analyse_row` reads a row tolerantly and returns the best instruction it can build, every finding,
 and whether every error is unambiguously repairable. The validator reports the findings; the importer
-keeps the repaired instruction (status ``done``) or, when something needs a person, the best-effort
-instruction with status ``needs_review`` and the findings in its notes. No row is dropped.
+(:class:`ReleaseConverter`) keeps the repaired instruction (status ``done``) or, when something needs a
+person, the best-effort instruction with status ``needs_review`` and the findings in its notes, and logs
+every repair in ``repairs.jsonl`` beside the instruction files. No row is dropped. The other direction is
+:mod:`tage_data.exports.release`.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .checks import canonicalize_types, check_instruction
-from .codecs.release_csv import CsvProblem, ReleaseRow, read_release_csv, write_release_csv
-from .codecs.seq2seq import Seq2SeqArgument, Seq2SeqTask, parse_seq2seq, write_seq2seq
-from .codecs.spanstring import scan_span_string, write_span_string
-from .errors import InputError, ParseError
-from .findings import Finding
-from .grounding import grounding_of, tags_from_chunks
-from .inventory import DEFAULT_VOCABULARY, Inventory, Vocabulary, load_inventory, load_vocabulary
-from .model import GroundingLayer, Instruction, Provenance, Status, Task
+from ..checks import canonicalize_types, check_instruction
+from ..codecs.release_csv import CsvProblem, ReleaseRow, read_release_csv
+from ..codecs.seq2seq import Seq2SeqTask, parse_seq2seq
+from ..codecs.spanstring import scan_span_string
+from ..errors import InputError, ParseError
+from ..findings import Finding
+from ..grounding import tags_from_chunks
+from ..inventory import DEFAULT_VOCABULARY, Inventory, Vocabulary, load_inventory, load_vocabulary
+from ..model import GroundingLayer, Instruction, Provenance, Status, Task
+from .base import Converter, CorpusInfo, import_corpus
 
-CORPUS = "tage-release"
+CORPUS = "tage-release"  # also the name of its recipe in corpora/recipes
 SPLITS = ("train", "dev", "test")
-
-
-def instruction_to_seq2seq(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY, unknown: str = "unk") -> tuple[Seq2SeqTask, ...]:
-    """The seq2seq view of an instruction: lowercased types and phrases, groundings from the layer."""
-    layer = ins.layer(vocabulary)
-    toks = [t.lower() for t in ins.tokens]
-    return tuple(
-        Seq2SeqTask(t.type.lower(), " ".join(toks[t.span.start : t.span.end + 1]), tuple(
-            Seq2SeqArgument(a.type.lower(), " ".join(toks[a.span.start : a.span.end + 1]), grounding_of(layer, a.span, unknown))
-            for a in t.arguments))
-        for t in ins.tasks
-    )
-
-
-def instruction_to_row(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY) -> tuple[str, str, str]:
-    return " ".join(ins.tokens), write_span_string(ins.tasks), write_seq2seq(instruction_to_seq2seq(ins, vocabulary))
+REPAIR_LOG = "repairs.jsonl"
 
 
 @dataclass
@@ -183,14 +172,6 @@ def iter_release(folder: Path, problems: list[CsvProblem] | None = None, corpus:
             yield analyse_row(row, split, inv, vocab, corpus)
 
 
-def export_release(instructions, out_dir: Path, vocabulary: str = DEFAULT_VOCABULARY) -> dict[str, int]:
-    """Write ``<split>.csv`` per split (``instructions.csv`` if unsplit); returns rows per file."""
-    by_split: dict[str, list[tuple[str, str, str]]] = {}
-    for ins in instructions:
-        by_split.setdefault(ins.split or "instructions", []).append(instruction_to_row(ins, vocabulary))
-    return {s: write_release_csv(Path(out_dir) / f"{s}.csv", rows) for s, rows in by_split.items()}
-
-
 @dataclass
 class ImportReport:
     rows: int = 0
@@ -198,21 +179,22 @@ class ImportReport:
     repaired_rows: int = 0
     repairs: int = 0
     needs_review: list[str] = field(default_factory=list)
+    log: list[dict] = field(default_factory=list)  # one entry per repair or unrepairable finding: repairs.jsonl
 
 
-def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportReport:
-    """Convert a release folder into a canonical corpus at ``out`` (atomic), with ``repairs.jsonl`` beside
-    the instruction files: one line per repair or unrepairable finding, naming the row."""
-    import json
+class ReleaseConverter(Converter[ImportReport]):
+    """A release folder (``data/{train,dev,test}.csv`` or ``{train,dev,test}.csv``). ``name`` other than
+    ``tage-release`` imports another corpus written in the release's format: its ids and provenance name it,
+    and its manifest says what its own recipe says, or, without one, nothing of a license or citation."""
 
-    from .atomic import atomic_write
-    from .corpus import write_corpus
+    def __init__(self, folder: Path | str, *, name: str = CORPUS):
+        self.folder, self.name = Path(folder), name
+        self.info = CorpusInfo.declared(name, description=f"{name}, imported from release-format CSV files by tage.")
+        self.report = ImportReport()
 
-    report = ImportReport()
-    log: list[dict] = []
-
-    def rows():
-        for a in iter_release(folder, corpus=name):  # a file-level CSV error raises InputError: nothing is written
+    def instructions(self) -> Iterator[Instruction]:
+        report = self.report
+        for a in iter_release(self.folder, corpus=self.name):  # a file-level CSV error raises: nothing is written
             ins = a.instruction
             report.rows += 1
             report.by_split[ins.split] = report.by_split.get(ins.split, 0) + 1
@@ -223,20 +205,16 @@ def import_release(folder: Path, out: Path, *, name: str = CORPUS) -> ImportRepo
                 report.needs_review.append(ins.id)
             for f in a.findings:
                 if f.repairable or f.severity == "error":
-                    log.append({"id": ins.id, "file": Path(f.file).name, "line": f.line, "code": f.code,
-                                "action": "repaired" if f.repairable else "needs_review", "message": f.message,
-                                "text": f.text})
+                    report.log.append({"id": ins.id, "file": Path(f.file).name, "line": f.line, "code": f.code,
+                                       "action": "repaired" if f.repairable else "needs_review",
+                                       "message": f.message, "text": f.text})
             yield ins
 
-    if name == CORPUS:
-        about = dict(description="The tagE release (Sarkar et al., EMNLP 2023 Findings), imported by tage.",
-                     license="MIT", homepage="https://github.com/csarkar/tagE",
-                     citation="Sarkar, Mitra, Pramanick, Nayak. tagE: Enabling an Embodied Agent to Understand "
-                              "Human Instructions. Findings of EMNLP 2023.")
-    else:
-        about = dict(description=f"{name}, imported from release-format CSV files by tage.")
-    write_corpus(out, rows(), name=name, **about)
-    with atomic_write(Path(out) / "repairs.jsonl") as f:
-        for entry in log:
-            f.write(json.dumps(entry, ensure_ascii=False) + "\n")
-    return report
+    def report_files(self) -> dict[str, str]:
+        return {REPAIR_LOG: "".join(json.dumps(entry, ensure_ascii=False) + "\n" for entry in self.report.log)}
+
+
+def import_release(folder: Path | str, out: Path | str, *, name: str = CORPUS) -> ImportReport:
+    """Convert a release folder into a canonical corpus at ``out`` (atomic), with ``repairs.jsonl`` beside
+    the instruction files: one line per repair or unrepairable finding, naming the row."""
+    return import_corpus(ReleaseConverter(folder, name=name), out)
