@@ -1,9 +1,7 @@
 """``tage evaluate``'s library side: read gold and predictions, align them, score, and show the result.
 
-Gold and predictions each come in any format the validator reads (found the way it finds them,
-:func:`tage_data.validate.expand_paths`): a canonical corpus folder or ``.jsonl`` file, a release CSV or a
-release folder (``data/*.csv``). Gold release rows are read as the importer reads them
-(:func:`tage_data.converters.release.analyse_row`), so they carry spans and groundings.
+Gold and predictions each come in any format the validator reads (:mod:`tage_data.reading`): a canonical
+corpus folder or ``.jsonl`` file, a release CSV or a release folder (``data/*.csv``).
 
 Canonical predictions are aligned by id when their ids are exactly the gold ids, else by order; release CSV
 predictions are aligned by order and their ``seq2seq_output`` column is scored, read tolerantly (a seq2seq
@@ -18,46 +16,15 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from .codecs.release_csv import ReleaseRow, read_release_csv
-from .corpus import Record, iter_records
+from .corpus import Record
 from .errors import InputError
-from .inventory import DEFAULT_VOCABULARY, load_inventory, load_vocabulary
+from .inventory import DEFAULT_VOCABULARY
 from .model import Instruction
-from .converters.release import SPLITS, analyse_row
 from .scoring import NONE, Row, Scores, row_from_instruction, row_from_seq2seq, score_inventory_rows
-from .validate import expand_paths
+from .reading import iter_instruction_records, sources
 
 
 # -- reading ---------------------------------------------------------------------------------------------
-def _release_order(csv: Path) -> tuple[int, str]:
-    """train, dev, test first (the release's and the importer's order), then any other file by name."""
-    return (SPLITS.index(csv.stem) if csv.stem in SPLITS else len(SPLITS), csv.name)
-
-
-def _sources(path: Path | str) -> tuple[list[Path], list[Path]]:
-    """(release CSV files, canonical corpora) at ``path``; one kind only."""
-    targets = expand_paths([path])
-    csvs = sorted((t for t in targets if t.is_file() and t.suffix.lower() == ".csv"), key=_release_order)
-    canonical = [t for t in targets if t not in csvs]
-    if csvs and canonical:
-        raise InputError("folder holds both release CSVs and canonical .jsonl files", file=str(path),
-                         fix="pass the release CSV or the canonical file itself")
-    return csvs, canonical
-
-
-def iter_instruction_records(path: Path | str) -> Iterator[Record]:
-    """Every instruction at ``path`` in any format the validator reads, with its file and 1-based line.
-    A release row's split is its file's name (``test.csv``: test). An unreadable file or record raises
-    :class:`InputError` naming it."""
-    csvs, canonical = _sources(path)
-    for corpus in canonical:
-        yield from iter_records(corpus)
-    if csvs:
-        inv, vocab = load_inventory(), load_vocabulary(DEFAULT_VOCABULARY)
-        for csv in csvs:
-            for row in read_release_csv(csv):
-                yield Record(analyse_row(row, csv.stem, inv, vocab).instruction, row.file, row.line)
-
-
 def _release_rows(csvs: list[Path]) -> Iterator[tuple[ReleaseRow, str]]:
     for csv in csvs:
         for row in read_release_csv(csv):
@@ -99,7 +66,7 @@ def _count_error(n: int, gold: Sequence[Instruction], path: Path | str, how: str
 def prediction_rows(gold: Sequence[Instruction], pred_path: Path | str, vocabulary: str = DEFAULT_VOCABULARY,
                     split: str | None = None) -> list[Row]:
     """The scorer's rows of the predictions at ``pred_path``, aligned with ``gold``."""
-    csvs, _ = _sources(pred_path)
+    csvs, _ = sources(pred_path)
     if csvs:
         rows = _narrow(list(_release_rows(csvs)), lambda x: x[1], split)
         if len(rows) != len(gold):
