@@ -6,12 +6,29 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 
 from .findings import Finding
 from .grounding import bio_problems
 from .inventory import Inventory, Vocabulary, find_vocabulary
 from .model import Argument, Instruction, Modifier, Task
+
+
+# Control characters (Unicode category Cc) other than tab and line ends: invisible, they end C strings (NUL),
+# move terminal cursors and break CSV readers, and no instruction needs one.
+_CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f-\x9f]")
+
+
+def control_character_finding(text: str) -> Finding | None:
+    """TG604 for the first control character in ``text``, or None."""
+    m = None if text.isprintable() else _CONTROL.search(text)  # isprintable: a fast no for almost every text
+    if m is None:
+        return None
+    code = ord(m.group())
+    name = " (NUL)" if code == 0 else ""
+    return Finding("", 0, "TG604", f"the text holds the control character U+{code:04X}{name} at character {m.start() + 1}",
+                   text=repr(text[max(0, m.start() - 20): m.end() + 20]), fix="delete it (or write the character meant)")
 
 
 def _near_duplicate(name: str, known: tuple[str, ...]) -> str | None:
@@ -78,6 +95,9 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
     if check_text and tuple(ins.text.split()) != tokens:
         out.append(Finding("", 0, "TG601", "tokens are not the whitespace-split text", text=ins.text[:80],
                            fix="set tokens to text.split(), or fix the text"))
+    control = control_character_finding(ins.text)
+    if control is not None:
+        out.append(control)
     if not ins.tasks and ins.status.value in ("done", "needs_review"):
         out.append(Finding("", 0, "TG603", f"instruction is marked {ins.status.value} but has no tasks"))
 

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-# code -> (default severity, short name). The table in README.md is generated from this.
+# code -> (severity, short name): one severity per code, so that a finding, --list-codes, the summary table and
+# --select/--ignore always agree. The table in README.md lists the same (tests/test_docs.py checks it).
 CODES: dict[str, tuple[str, str]] = {
     "TG101": ("warning", "space after a modifier's dash"),
     "TG102": ("warning", "stray whitespace in the span string"),
@@ -48,11 +49,16 @@ CODES: dict[str, tuple[str, str]] = {
     "TG601": ("error", "tokens do not match the text"),
     "TG602": ("warning", "stray whitespace in the input text"),
     "TG603": ("error", "instruction has no tasks"),
+    "TG604": ("error", "control character in the text"),
     "TG701": ("error", "CSV header problem"),
     "TG702": ("error", "CSV record problem"),
-    "TG703": ("error", "encoding problem"),
+    "TG703": ("error", "encoding problem (not UTF-8)"),
     "TG704": ("error", "unreadable canonical record"),
     "TG705": ("error", "manifest does not match the files"),
+    "TG706": ("warning", "byte-order mark at the start of a file"),
+    "TG707": ("warning", "file edited since the manifest was written"),
+    "TG708": ("warning", "stray whitespace in the CSV header"),
+    "TG709": ("error", "name that cannot be a file name"),
     "TG801": ("warning", "duplicate input within a split"),
     "TG802": ("error", "identical inputs annotated differently"),
     "TG803": ("error", "test input also occurs in train or dev"),
@@ -73,8 +79,10 @@ class Finding:
     repairable: bool = False
 
     def __post_init__(self) -> None:
-        if not self.severity:
-            self.severity = CODES[self.code][0]
+        severity = CODES[self.code][0]
+        if self.severity and self.severity != severity:  # a bug in a check, not in the input
+            raise ValueError(f"{self.code} is of severity {severity}; a {self.severity} needs a code of its own")
+        self.severity = severity
 
     def as_dict(self) -> dict:
         d = asdict(self)

@@ -24,7 +24,18 @@ from datetime import datetime
 from enum import Enum
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator
+
+from .jsonfile import key_occurrences, reject_duplicate_keys
+from .names import SafeName
+
+# Span indices count whitespace tokens. No instruction has a million of them: a larger index is a typo or hostile
+# input, and one past 2**63 overflows every fixed-width integer downstream (numpy, Arrow, the HF export).
+MAX_TOKENS = 1_000_000
+MAX_SPAN_INDEX = MAX_TOKENS - 1
+
+# Integers in the canonical format are JSON integers: "0", 0.0 and true are refused, not coerced.
+TokenIndex = Annotated[int, Strict(), Field(ge=0, le=MAX_SPAN_INDEX)]
 
 
 class Status(str, Enum):
@@ -53,14 +64,16 @@ class _Value:
 class Span(_Value):
     """Inclusive token range ``[start, end]``."""
 
-    start: Annotated[int, Field(ge=0)]
-    end: Annotated[int, Field(ge=0)]
+    start: TokenIndex
+    end: TokenIndex
 
     def __post_init__(self) -> None:
         if self.start < 0:
             raise ValueError(f"span start {self.start} is negative")
         if self.end < self.start:
             raise ValueError(f"span end {self.end} is before its start {self.start}")
+        if self.end > MAX_SPAN_INDEX:
+            raise ValueError(f"span end {self.end} is past the largest token index, {MAX_SPAN_INDEX:,}")
 
     def __len__(self) -> int:
         return self.end - self.start + 1
@@ -116,7 +129,7 @@ class Provenance(_Frozen):
     corpus: str
     original_id: str | None = None
     file: str | None = None
-    row: int | None = None
+    row: Annotated[int, Strict()] | None = None
     extra: dict[str, Any] = Field(default_factory=dict)
 
 
@@ -130,11 +143,11 @@ class Instruction(BaseModel):
     tokens: tuple[str, ...]
     tasks: tuple[Task, ...] = ()
     grounding: tuple[GroundingLayer, ...] = ()
-    split: str | None = None
+    split: SafeName | None = None  # it names the split's file: a plain file name, never a path
     status: Status = Status.todo
     provenance: Provenance | None = None
     annotator: str | None = None
-    updated_at: datetime | None = None
+    updated_at: Annotated[datetime, Strict()] | None = None  # an ISO 8601 string in JSON, never a number
     notes: tuple[str, ...] = ()
 
     @field_validator("tokens")
@@ -164,3 +177,42 @@ class Instruction(BaseModel):
 def tokenize(text: str) -> tuple[str, ...]:
     """The tagE tokenisation: any run of whitespace separates tokens."""
     return tuple(text.split())
+
+
+def json_key_count(ins: Instruction) -> int:
+    """The number of distinct keys of the JSON object ``ins`` was read from, or fewer (an optional empty list,
+    ``"arguments": []``, may or may not have been written)."""
+    n = len(ins.model_fields_set) + 2 * len(ins.grounding)
+    for t in ins.tasks:
+        n += 4 + (t.arguments != ())  # span (start, end), type, arguments
+        for a in t.arguments:
+            n += 4 + (a.modifiers != ()) + 4 * len(a.modifiers)
+    p = ins.provenance
+    if p is not None:
+        n += len(p.model_fields_set) + _nested_keys(p.extra)
+    return n
+
+
+def _nested_keys(value: Any) -> int:
+    if isinstance(value, dict):
+        return len(value) + sum(_nested_keys(v) for v in value.values())
+    if isinstance(value, list):
+        return sum(_nested_keys(v) for v in value)
+    return 0
+
+
+def may_repeat_a_key(raw: str | bytes, ins: Instruction) -> bool:
+    """False when the JSON line ``ins`` was parsed from surely holds no key twice in an object: it has no more key
+    occurrences than ``ins`` has distinct keys. A repeated key parses (the last value wins), so finding one needs
+    a second parse; this test (a few microseconds, against the parse's twenty) spares every line tage wrote."""
+    keys = json_key_count(ins)
+    if raw.count(b":" if isinstance(raw, bytes) else ":") <= keys:  # every colon ends a key: the usual case
+        return False
+    occurrences = key_occurrences(raw)
+    return occurrences is None or occurrences > keys
+
+
+def reject_repeated_keys(raw: str | bytes, ins: Instruction, *, file: str | None = None, line: int | None = None) -> None:
+    """A clear :class:`~tage_data.errors.InputError` when the line ``ins`` was parsed from repeats a key."""
+    if may_repeat_a_key(raw, ins):
+        reject_duplicate_keys(raw, file=file, line=line)

@@ -32,8 +32,7 @@ from pathlib import Path
 
 from .errors import InputError
 from .grounding import Chunk, chunks, grounding_of, tags_from_chunks
-from .inventory import Vocabulary, load_vocabulary
-from .jsonfile import load_json
+from .inventory import Vocabulary, installed_vocabularies, load_vocabulary
 from .model import GroundingLayer, Instruction, Span, Status
 
 # Argument types whose words name a thing a detector could see; without an old layer to say otherwise,
@@ -227,27 +226,12 @@ class GroundReport:
                 "unmatched_phrases": dict(self.unmatched_phrases.most_common(50))}
 
 
-def check_vocabulary_file(vocabulary: Vocabulary) -> None:
-    """``lexicon`` and ``maps_from`` must be lists of strings. (``Vocabulary.from_file`` would turn a lone
-    string "sofa" into the letters s, o, f, a.)"""
-    if vocabulary.path is None:
-        return
-    data = load_json(vocabulary.path, what="vocabulary file")
-    for c in data.get("classes", ()):
-        for key in ("lexicon", "maps_from"):
-            value = c.get(key, [])
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                raise InputError(f"class {c.get('name')!r}: {key!r} must be a list of strings, not {value!r}",
-                                 file=str(vocabulary.path), fix=f'write "{key}": ["...", "..."]')
-
-
 class Regrounder:
     """Builds the layer of one vocabulary for instructions; keep one per run (it caches lemmas)."""
 
     def __init__(self, vocabulary: Vocabulary, object_arguments: frozenset[str] = OBJECT_ARGUMENTS,
                  keep_existing: bool = False):
-        check_vocabulary_file(vocabulary)
-        self.vocabulary = vocabulary
+        self.vocabulary = vocabulary  # checked when it was loaded (inventory.Vocabulary.from_file)
         self.keep_existing = keep_existing  # an existing label of this vocabulary wins (hand corrections)
         self.lemmatizer = Lemmatizer()
         self.lexicon = Lexicon(vocabulary, self.lemmatizer)
@@ -342,11 +326,10 @@ class Regrounder:
 
 
 def is_installed(vocab: Vocabulary) -> bool:
-    """Whether ``vocab`` is found by its name@version (in schemas/vocabularies), as the validator looks it up."""
-    try:
-        return load_vocabulary(vocab.key).path == vocab.path or load_vocabulary(vocab.key).classes == vocab.classes
-    except InputError:
-        return False
+    """Whether ``vocab`` is found by its name@version (in schemas/vocabularies), as the validator looks it up. (A
+    file that takes an installed name@version with other content is refused when it is loaded.)"""
+    installed = installed_vocabularies().get(vocab.key)
+    return installed is not None and installed.same_content(vocab)
 
 
 def _chunk_inside(found: list[Chunk], span: Span, label: str) -> Span | None:

@@ -2,7 +2,8 @@
 
 Reads the canonical format (folders with a manifest, or ``.jsonl`` files) and the release CSV.
 Instructions are checked one at a time as they stream past; only a hash per instruction is kept for the
-checks across instructions (duplicates, conflicting annotations, test leakage).
+checks across instructions (duplicates, conflicting annotations, test leakage). A folder's manifest is checked
+against its files first (:mod:`tage_data.manifest_checks`), and only the members it may read are read.
 """
 
 from __future__ import annotations
@@ -12,14 +13,19 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .atomic import recover_directory
 from .checks import check_instruction, unusual_argument_findings
 from .codecs.release_csv import CsvProblem, read_release_csv
-from .corpus import MANIFEST, corpus_files, iter_lines, load_manifest_or_none, parse_line, sha256_file
+from .corpus import MANIFEST, iter_lines, parse_line
 from .errors import InputError
 from .findings import Finding
-from .inventory import DEFAULT_VOCABULARY, Vocabulary, find_vocabulary, load_inventory, load_vocabulary
-from .model import Instruction, Status
+from .inventory import (DEFAULT_VOCABULARY, Vocabulary, find_vocabulary, load_inventory, load_vocabulary,
+                        load_vocabulary_file)
+from .jsonfile import BOM, duplicate_key, loads_unique, strip_bom
+from .manifest_checks import Member, check_manifest, edited_finding
+from .model import Instruction, Status, may_repeat_a_key
 from .converters.release import analyse_row
+from .names import RULE, name_problem
 from .text import identity_key
 
 
@@ -124,6 +130,7 @@ def expand_paths(paths: Iterable[Path | str]) -> list[Path]:
     """Files to validate: corpus folders, release folders (``data/*.csv``), ``.jsonl`` and ``.csv`` files."""
     out: list[Path] = []
     for p in map(Path, paths):
+        recover_directory(p)  # a corpus whose swap was killed midway is put back first, as every reader does
         if not p.exists():
             raise InputError("no such file or folder", file=str(p))
         if p.is_dir() and not (p / MANIFEST).exists():
@@ -141,20 +148,13 @@ def expand_paths(paths: Iterable[Path | str]) -> list[Path]:
     return out
 
 
-def _manifest_findings(folder: Path) -> list[Finding]:
-    m = load_manifest_or_none(folder)
-    out = []
-    if m is None:
-        return out
-    for f in m.files:
-        path = folder / f.path
-        if not path.exists():
-            out.append(Finding(str(folder / MANIFEST), 1, "TG705", f"listed file {f.path} is missing"))
-            continue
-        if sha256_file(path) != f.sha256:
-            out.append(Finding(str(path), 1, "TG705", f"sha256 differs from the manifest's", severity="warning",
-                               fix="the file was edited outside tage: re-save it with tage, or re-import"))
-    return out
+def _csv_split(file: Path) -> tuple[str | None, list[Finding]]:
+    """A release CSV's split is its file name (train.csv): None, and a TG709, when that cannot be a split name."""
+    problem = name_problem(file.stem)
+    if problem is None:
+        return file.stem, []
+    return None, [Finding(str(file), 1, "TG709", f"the file name {file.name!r} cannot name a split ({problem}); its "
+                          "rows are checked without a split", text=file.stem[:80], fix=f"rename the file: {RULE}")]
 
 
 def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | None = None,
@@ -172,22 +172,28 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
                 summary.add(f)
                 yield f
 
-    extra = {v.key: v for v in map(Vocabulary.from_file, options.vocabularies)}
+    known: dict[str, Vocabulary | None] = {v.key: v for v in map(load_vocabulary_file, options.vocabularies)}
 
-    def vocab_loader(key: str) -> Vocabulary | None:
-        return extra.get(key) or find_vocabulary(key)
+    def vocab_loader(key: str) -> Vocabulary | None:  # once per grounding layer of every instruction: memoised
+        if key not in known:
+            known[key] = find_vocabulary(key)
+        return known[key]
 
     for target in expand_paths(paths):
+        members: list[Member | Path]
         if target.is_dir():
-            yield from emit(_manifest_findings(target))
-            files = corpus_files(target)
+            check = check_manifest(target)
+            yield from emit(check.findings)
+            members = list(check.members)
         else:
-            files = [target]
-        for file in files:
+            members = [target]
+        for member in members:
+            file = member.path if isinstance(member, Member) else member
             summary.files += 1
             if _is_csv(file):
                 problems: list[CsvProblem] = []
-                split = file.stem
+                split, found = _csv_split(file)
+                yield from emit(found)
                 for row in read_release_csv(file, problems):
                     summary.instructions += 1
                     yield from emit(Finding(str(p.file), p.line, p.code, p.message, p.severity, p.text, p.fix) for p in problems)
@@ -201,7 +207,12 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
                     yield from emit(found)
                 yield from emit(Finding(str(p.file), p.line, p.code, p.message, p.severity, p.text, p.fix) for p in problems)
                 continue
-            yield from emit(_validate_jsonl(file, inv, options, cross, summary, vocab_loader))
+            if isinstance(member, Member):
+                yield from emit(filter(None, [edited_finding(member)]))
+            records = [0]
+            yield from emit(_validate_jsonl(file, inv, options, cross, summary, vocab_loader, records))
+            if isinstance(member, Member):
+                yield from emit(filter(None, [member.count_finding(records[0])]))
 
 
 def _at(f: Finding, file: str, line: int, ident: str | None) -> Finding:
@@ -209,15 +220,58 @@ def _at(f: Finding, file: str, line: int, ident: str | None) -> Finding:
     return f
 
 
+def _unreadable(file: Path, lineno: int, line: bytes, error: InputError) -> Finding:
+    """The finding for a line the canonical reader refuses: not UTF-8 (TG703), a split that cannot be a file name
+    (TG709), or anything else (TG704)."""
+    try:
+        text = line.decode("utf-8")
+    except UnicodeDecodeError as e:
+        return Finding(str(file), lineno, "TG703", f"not UTF-8: byte 0x{line[e.start]:02x} at offset {e.start} of the line",
+                       text=repr(line[max(0, e.start - 20): e.start + 20]), fix="re-encode the file as UTF-8")
+    try:
+        data = loads_unique(text)
+    except (ValueError, RecursionError):
+        data = None
+    split = data.get("split") if isinstance(data, dict) else None
+    if isinstance(split, str) and name_problem(split) is not None:
+        return Finding(str(file), lineno, "TG709", f"split name {split!r} cannot be a file name: {name_problem(split)}",
+                       text=split[:80], fix=f"use {RULE}")
+    return Finding(str(file), lineno, "TG704", error.message, text=text[:80], fix=error.fix)
+
+
+def _starts_with_bom(file: Path) -> bool:
+    try:
+        with open(file, "rb") as fh:
+            return fh.read(len(BOM)) == BOM
+    except OSError:
+        return False  # iter_lines says what is wrong
+
+
 def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossChecks, summary: ValidationSummary,
-                    vocab_loader) -> Iterator[Finding]:
+                    vocab_loader, records: list[int]) -> Iterator[Finding]:
+    """Findings of one JSON Lines file; ``records[0]`` counts its (non-blank) lines, for the manifest's count."""
+    if _starts_with_bom(file):  # looked at apart from the lines: a reader may strip it (RFC 8259 allows that)
+        yield Finding(str(file), 1, "TG706", "file starts with a UTF-8 byte-order mark (ignored)",
+                      fix="save the file as UTF-8 without BOM")
     for lineno, line in iter_lines(file):
+        if lineno == 1:
+            line = strip_bom(line)
+            if not line.strip():
+                continue
         summary.instructions += 1
+        records[0] += 1
         try:
             ins = parse_line(line, file, lineno)
         except InputError as e:
-            yield Finding(str(file), lineno, "TG704", e.message, text=line[:80].decode("utf-8", "replace"), fix=e.fix)
+            yield _unreadable(file, lineno, line, e)
             continue
+        if may_repeat_a_key(line, ins):
+            key = duplicate_key(line)
+            if key is not None:
+                yield Finding(str(file), lineno, "TG704", f"key {key!r} occurs twice in one JSON object",
+                              text=line[:80].decode("utf-8", "replace"), id=ins.id,
+                              fix=f"keep one {key!r}: readers would silently take the last value")
+                continue
         found = check_instruction(ins, inv, vocab_loader)
         if options.unusual_arguments:
             found += unusual_argument_findings(ins, inv)

@@ -84,3 +84,45 @@ def test_writer_refuses_unwritable_types():
 
     with pytest.raises(ValueError):
         write_span_string([Task(span=Span(start=0, end=0), type="Two words")])
+
+
+@pytest.mark.parametrize("text, digit", [("0 1 Picking; ٣ 4 Theme", "٣"), ("０ 1 Picking; 3 3 Theme", "０"),
+                                         ("0 1 Picking; 3 3 Theme -2 ２ isColour", "２"), ("0 1 Picking; 3 ३ Theme", "३")])
+def test_digits_other_than_ascii_are_an_error_at_their_position(text, digit):
+    with pytest.raises(ParseError) as e:
+        parse_span_string(text)
+    assert e.value.position == text.index(digit)
+    (issue,) = [i for i in scan_span_string(text).issues if i.position == text.index(digit)]
+    assert issue.code == "TG106" and "digit" in issue.message and not issue.repairable
+    assert repair_span_string(text, INV.argument_set) is None
+
+
+@pytest.mark.parametrize("number", ["1000000", str(2**63), str(2**64), "9" * 5000])
+def test_a_span_index_past_the_limit_is_an_error_not_an_overflow(number):
+    from tage_data.model import MAX_SPAN_INDEX
+
+    text = f"0 1 Picking; 3 {number} Theme"
+    with pytest.raises(ParseError) as e:
+        parse_span_string(text)
+    assert e.value.position == text.index(number)
+    result = scan_span_string(text)
+    assert [i.code for i in result.issues] == ["TG112"] and f"{MAX_SPAN_INDEX:,}" in result.issues[0].message
+    assert result.tasks()[0].arguments == ()  # the element is left out, as a reversed one is
+    head = scan_span_string(f"0 {number} Picking; 3 3 Theme")
+    assert head.tasks() == () and [i.code for i in head.issues] == ["TG112"]
+
+
+def test_the_largest_allowed_index_still_reads():
+    from tage_data.model import MAX_SPAN_INDEX
+
+    (task,) = parse_span_string(f"0 1 Picking; 3 {MAX_SPAN_INDEX} Theme")
+    assert task.arguments[0].span.end == MAX_SPAN_INDEX
+
+
+@settings(max_examples=300)
+@given(st.text(alphabet="0123456789٣０ ;|-_aXZ", max_size=30))
+def test_scan_never_fails_on_strings_with_other_digits(text):
+    result = scan_span_string(text)
+    result.tasks()
+    if any(not c.isascii() and c.isdigit() for c in text):
+        assert result.errors

@@ -137,7 +137,7 @@ def test_manifest_checksum(tmp_path):
     f.write_text(f.read_text().replace("put the cup", "put the cup"))  # same bytes: still fine
     assert codes_of(tmp_path / "c") == set()
     f.write_text(f.read_text() + "\n")
-    assert codes_of(tmp_path / "c") == {"TG705"}
+    assert codes_of(tmp_path / "c") == {"TG707"}  # edited outside tage: a warning, with its own code
 
 
 def test_cli_json_output_and_exit_codes(tmp_path, tage):

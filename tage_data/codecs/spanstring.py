@@ -16,12 +16,16 @@ ones a repair can undo without guessing; :func:`parse_span_string` is the strict
 from __future__ import annotations
 
 import re
+import unicodedata
 from dataclasses import dataclass, field
 
 from ..errors import ParseError
-from ..model import Argument, Modifier, Span, Task
+from ..model import MAX_SPAN_INDEX, Argument, Modifier, Span, Task
 
-_LEXEME = re.compile(r"(?P<ws>\s+)|(?P<int>\d+)|(?P<sep>[|;])|(?P<dash>-)|(?P<word>[A-Za-z_][A-Za-z0-9_]*)")
+# Span indices are ASCII digits only: ``\d`` (like ``int()`` and ``str.isdigit()``) also takes Arabic-Indic,
+# Devanagari or full-width digits, which would be read as numbers with no finding.
+_LEXEME = re.compile(r"(?P<ws>\s+)|(?P<int>[0-9]+)|(?P<sep>[|;])|(?P<dash>-)|(?P<word>[A-Za-z_][A-Za-z0-9_]*)")
+_MAX_DIGITS = len(str(MAX_SPAN_INDEX))
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,11 @@ class RawElement:
     text: str = ""  # the element as written
     modifiers: list["RawElement"] = field(default_factory=list)
 
+    @property
+    def usable(self) -> bool:
+        """Whether it can become a model span (reversed or too-large ones are reported and left out)."""
+        return self.start <= self.end <= MAX_SPAN_INDEX
+
 
 @dataclass
 class ScanResult:
@@ -61,10 +70,11 @@ class ScanResult:
         return all(i.repairable for i in self.issues)
 
     def tasks(self) -> tuple[Task, ...]:
-        """The structure as model objects; elements whose spans are reversed are left out (and reported)."""
+        """The structure as model objects; elements whose spans are reversed or too large are left out (and
+        reported)."""
         out = []
         for sub in self.substructures:
-            if not sub or sub[0].end < sub[0].start:
+            if not sub or not sub[0].usable:
                 continue
             head, *rest = sub
             args = tuple(
@@ -74,11 +84,11 @@ class ScanResult:
                     modifiers=tuple(
                         Modifier(span=Span(start=m.start, end=m.end), type=m.type)
                         for m in a.modifiers
-                        if m.end >= m.start
+                        if m.usable
                     ),
                 )
                 for a in rest
-                if a.end >= a.start
+                if a.usable
             )
             out.append(Task(span=Span(start=head.start, end=head.end), type=head.type, arguments=args))
         return tuple(out)
@@ -96,6 +106,19 @@ def _lex(text: str) -> list[tuple[str, str, int]]:
         out.append((m.lastgroup, m.group(), pos))
         pos = m.end()
     return out
+
+
+def _unexpected(char: str) -> str:
+    if char.isdigit():
+        name = unicodedata.name(char, "a digit")
+        return f"non-ASCII digit {char!r} ({name}): span indices are written with the digits 0-9"
+    return f"unexpected character {char!r}"
+
+
+def _index(digits: str) -> int:
+    """The value of an index as written; any index past :data:`MAX_SPAN_INDEX` reads as ``MAX_SPAN_INDEX + 1``
+    (``int()`` of thousands of digits is slow, and refused past 4,300)."""
+    return int(digits) if len(digits) <= _MAX_DIGITS else MAX_SPAN_INDEX + 1
 
 
 def _whitespace_issues(text: str) -> list[SpanIssue]:
@@ -134,15 +157,22 @@ def scan_span_string(text: str, argument_types: frozenset[str] | None = None) ->
         kinds = [at(k + j)[0] for j in range(3)]
         if kinds == ["int", "int", "word"]:
             s, e, w = at(k), at(k + 1), at(k + 2)
-            el = RawElement(int(s[1]), int(e[1]), w[1], s[2], text[s[2] : w[2] + len(w[1])])
-            if el.end < el.start:
+            el = RawElement(_index(s[1]), _index(e[1]), w[1], s[2], text[s[2] : w[2] + len(w[1])])
+            too_large = [x for x in (s, e) if _index(x[1]) > MAX_SPAN_INDEX]
+            for _, digits, p in too_large:
+                shown = digits if len(digits) <= 24 else f"{digits[:20]}… ({len(digits)} digits)"
+                fail("TG112", p, f"span index {shown} is past the largest a span may have ({MAX_SPAN_INDEX:,})")
+            if el.end < el.start and not too_large:
                 fail("TG111", s[2], f"reversed span {el.start} {el.end}: the end is before the start")
             return el, k + 3
         kind, value, p = at(k)
+        wrong = next(j for j, want in enumerate(("int", "int", "word")) if kinds[j] != want)
+        if kinds[wrong] == "bad":  # a stray character (a non-ASCII digit, say) is reported where it is
+            kind, value, p = at(k + wrong)
         if kind == "end":
             fail("TG105", p, "element is incomplete: expected 'START END Type'")
         elif kind == "bad":
-            fail("TG106", p, f"unexpected character {value!r}")
+            fail("TG106", p, _unexpected(value))
         else:
             fail("TG105", p, f"malformed element: expected 'START END Type', found {value!r}")
         # resume at the next separator
@@ -201,7 +231,7 @@ def scan_span_string(text: str, argument_types: frozenset[str] | None = None) ->
             expect_element = True
             continue
         if kind == "bad":
-            fail("TG106", pos, f"unexpected character {value!r}")
+            fail("TG106", pos, _unexpected(value))
         else:
             fail("TG105", pos, f"unexpected {value!r} after an element: expected '-', ';', '|' or the end")
         while at(i)[0] not in ("sep", "end"):
