@@ -22,7 +22,7 @@ HERE = Path(__file__).resolve().parent
 def child(path: str, mode: str) -> None:
     import resource
 
-    from tage_data.validate import ValidationOptions, ValidationSummary, validate_paths
+    from tage_data.validator import ValidationOptions, ValidationSummary, validate_paths
 
     summary = ValidationSummary()
     options = ValidationOptions(cross_checks=not mode.endswith("no-cross"))

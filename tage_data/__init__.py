@@ -24,7 +24,7 @@ from .codecs.spanstring import parse_span_string, scan_span_string, write_span_s
 from .codecs.seq2seq import parse_seq2seq, scan_seq2seq, write_seq2seq  # noqa: E402
 from .corpus import iter_instructions, iter_records, read_instructions, write_corpus, write_jsonl  # noqa: E402
 from .api import iter_load, iter_load_records, load, validate  # noqa: E402
-from .validate import ValidationOptions, ValidationSummary, validate_paths  # noqa: E402
+from .validator import ValidationOptions, ValidationSummary, validate_paths  # noqa: E402
 from .stats import compute_stats  # noqa: E402
 
 # name -> module that defines it; resolved by __getattr__ on first use

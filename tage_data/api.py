@@ -18,7 +18,7 @@ from .findings import Finding
 from .model import Instruction
 from .recipes import default_destination, load_recipe, recipe_paths
 from .reading import iter_instruction_records
-from .validate import ValidationOptions, ValidationSummary, validate_paths
+from .validator import ValidationOptions, ValidationSummary, validate_paths
 
 
 def _recipe_converter(name: str, folder: Path):

@@ -173,6 +173,7 @@ class Inventory:
 
 @cache
 def load_inventory(root: Path | None = None) -> Inventory:
+    """The task, argument and modifier type inventories (from ``root``, default the installed schemas)."""
     root = root or schemas_dir()
     tasks = _load_json(root / "inventory" / "task_types.json")["task_types"]
     args = _load_json(root / "inventory" / "argument_types.json")["argument_types"]

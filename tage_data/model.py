@@ -39,6 +39,9 @@ TokenIndex = Annotated[int, Strict(), Field(ge=0, le=MAX_SPAN_INDEX)]
 
 
 class Status(str, Enum):
+    """Where an instruction is in annotation: ``todo`` (untouched), ``in_progress``, ``done``, or ``needs_review``
+    (a person must look: an importer's unresolved problem, an annotator's doubt, a disagreement to adjudicate)."""
+
     todo = "todo"
     in_progress = "in_progress"
     done = "done"
@@ -126,6 +129,9 @@ class _Frozen(BaseModel):
 
 
 class Provenance(_Frozen):
+    """Where an instruction came from: the source corpus, its id, file and row there, and corpus-specific
+    extras (e.g. an ALFRED trial's task type)."""
+
     corpus: str
     original_id: str | None = None
     file: str | None = None

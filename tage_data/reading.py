@@ -1,5 +1,5 @@
 """Reading instructions from any format the validator reads: a canonical corpus folder or ``.jsonl`` file, a
-release CSV or a release folder (``data/*.csv``), found the way :func:`tage_data.validate.expand_paths` finds
+release CSV or a release folder (``data/*.csv``), found the way :func:`tage_data.validator.expand_paths` finds
 them. Release rows are read as the importer reads them (:func:`tage_data.converters.release.analyse_row`), so
 they carry spans and groundings. ``tage evaluate`` and :func:`tage_data.load` both read through here."""
 
@@ -13,7 +13,7 @@ from .converters.release import SPLITS, analyse_row
 from .corpus import Record, iter_records
 from .errors import InputError
 from .inventory import DEFAULT_VOCABULARY, load_inventory, load_vocabulary
-from .validate import expand_paths
+from .validator import expand_paths
 
 
 def _release_order(csv: Path) -> tuple[int, str]:

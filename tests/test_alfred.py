@@ -14,7 +14,7 @@ from tage_data.converters.alfred import (ImportReport, Selection, balanced_quota
 from tage_data.corpus import read_instructions, read_manifest
 from tage_data.errors import InputError
 from tage_data.model import Status
-from tage_data.validate import validate_paths
+from tage_data.validator import validate_paths
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "alfred"
 TREE = FIXTURES / "json_2.1.0"

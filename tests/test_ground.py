@@ -221,7 +221,7 @@ def test_shipped_vocabulary_is_well_formed():
 @pytest.mark.skipif(not (RELEASE / "data").is_dir(), reason="tagE release not in ../shared")
 def test_release_coverage_and_no_new_validation_errors(tmp_path):
     from tage_data.converters.release import import_release
-    from tage_data.validate import ValidationSummary, validate_paths
+    from tage_data.validator import ValidationSummary, validate_paths
 
     imported = tmp_path / "release"
     import_release(RELEASE, imported)

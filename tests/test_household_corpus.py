@@ -17,7 +17,7 @@ from tage_data.grounding import bio_problems, grounding_of
 from tage_data.inventory import DEFAULT_VOCABULARY, load_inventory, load_vocabulary
 from tage_data.model import Instruction
 from tage_data.exports.release import instruction_to_row
-from tage_data.validate import ValidationSummary, validate_paths
+from tage_data.validator import ValidationSummary, validate_paths
 
 ROOT = Path(__file__).resolve().parents[1]
 HOUSEHOLD = ROOT / "corpora" / "household"

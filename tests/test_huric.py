@@ -20,7 +20,7 @@ from tage_data.converters.huric_xml import FrameElement, HuricFileError, Token, 
 from tage_data.corpus import read_instructions
 from tage_data.errors import InputError
 from tage_data.grounding import grounding_of
-from tage_data.validate import ValidationSummary, validate_paths
+from tage_data.validator import ValidationSummary, validate_paths
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "huric"
 REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpora" / "huric"

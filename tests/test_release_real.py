@@ -10,7 +10,7 @@ from tage_data.codecs.spanstring import scan_span_string
 from tage_data.checks import canonicalize_types
 from tage_data.corpus import read_instructions, read_manifest
 from tage_data.inventory import load_inventory
-from tage_data.validate import validate_paths
+from tage_data.validator import validate_paths
 
 pytestmark = pytest.mark.shared
 

@@ -22,7 +22,7 @@ from tage_data.jsonfile import duplicate_key, load_json
 from tage_data.model import MAX_SPAN_INDEX, Argument, GroundingLayer, Instruction, Span, Task
 from tage_data.names import check_file_name, is_safe_name, name_problem
 from tage_data.resources import schemas_dir
-from tage_data.validate import validate_paths
+from tage_data.validator import validate_paths
 
 HEADER = "input,tage_output,seq2seq_output\n"
 GOOD = 'pick up the cup,0 1 Picking; 3 3 Theme,"picking : pick up , theme : cup :cup"'

@@ -18,7 +18,7 @@ from tage_data.splitting import SplitOptions, parse_split_spec, split_corpus
 from tage_data.splitting.features import normalised_words
 from tage_data.errors import TageError
 from tage_data.text import comma_list, identity_key, strict_comma_list
-from tage_data.validate import validate_paths
+from tage_data.validator import validate_paths
 
 CROSS = ("TG801", "TG802", "TG803", "TG804")
 TYPES = ("Motion", "Picking", "Placing", "Rotation", "Bringing", "Opening")

@@ -7,7 +7,7 @@ import pytest
 
 from tage_data.corpus import write_corpus, write_jsonl
 from tage_data.model import Argument, GroundingLayer, Instruction, Modifier, Span, Task
-from tage_data.validate import validate_paths
+from tage_data.validator import validate_paths
 
 HEADER = "input,tage_output,seq2seq_output\n"
 

@@ -33,7 +33,7 @@ from ..errors import InputError
 from ..extras import import_module, require
 from ..findings import CODES
 from ..model import Instruction
-from ..validate import ValidationSummary, validate_paths
+from ..validator import ValidationSummary, validate_paths
 from .common import INFO, ExportReport, check_replaceable, export_folder, read_info, write_info
 from .hf_datasets import dataset_split_name, features, instruction_of, row_of
 
@@ -158,22 +158,23 @@ def export_hf_hub(corpus: Path | str, out: Path | str, *, pretty_name: str | Non
     description, the validator the known issues."""
     require_hub()
     arrow_schema()  # fail on a missing extra, or an output it must not replace, before the validator runs
-    check_replaceable(out, FORMAT)
     corpus = Path(corpus)
+    check_replaceable(out, FORMAT, [corpus])
     manifest = load_manifest_or_none(corpus) or Manifest(name=corpus.stem)
     issues, summary = validator_issues(corpus)
     return write_hf_hub(iter_instructions(corpus), out, manifest=manifest, issues=issues, summary=summary,
-                        pretty_name=pretty_name)
+                        pretty_name=pretty_name, inputs=[corpus])
 
 
 def write_hf_hub(instructions: Iterable[Instruction], out: Path | str, *, manifest: Manifest,
                  issues: Sequence[Issue] = (), summary: ValidationSummary | None = None,
-                 pretty_name: str | None = None) -> ExportReport:
-    """Write the hub folder for these instructions, described by ``manifest`` (its files are not used)."""
+                 pretty_name: str | None = None, inputs: Iterable[Path | str] = ()) -> ExportReport:
+    """Write the hub folder for these instructions, described by ``manifest`` (its files are not used);
+    ``inputs`` go to the output guard. An export of no instructions is refused."""
     pa, pq = require_hub()
     schema = arrow_schema()
     report, profile = ExportReport(), Profile()
-    with export_folder(out, FORMAT) as tmp:
+    with export_folder(out, FORMAT, report, inputs=inputs) as tmp:
         (tmp / DATA).mkdir()
         writers: dict[str, object] = {}
         pending: dict[str, list[dict]] = {}

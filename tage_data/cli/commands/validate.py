@@ -41,7 +41,7 @@ def validate(
 ) -> None:
     """Check corpora strictly. Exit 0 when clean, 1 when errors were found, 2 on unusable input."""
     from ...findings import CODES
-    from ...validate import ValidationOptions, ValidationSummary, validate_paths
+    from ...validator import ValidationOptions, ValidationSummary, validate_paths
 
     if list_codes:
         for code, (severity, what) in CODES.items():
