@@ -38,7 +38,7 @@ _LAZY = {
     "read_docbin": "exports.docbin", "export_hf_datasets": "exports.hf_datasets",
     "load_hf_datasets": "exports.hf_datasets", "export_hf_hub": "exports.hf_hub", "read_hf_hub": "exports.hf_hub",
     # splits, grounding, scoring
-    "split_corpus": "splitting.pipeline", "SplitOptions": "splitting.pipeline",
+    "split_corpus": "splitting.pipeline", "SplitOptions": "splitting.pipeline", "parse_split_spec": "splitting.targets",
     "ground_corpus": "regrounding", "reground": "regrounding",
     "evaluate_files": "evaluation", "score_instructions": "scoring",
 }
