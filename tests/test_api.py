@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
 
 import tage_data
@@ -69,10 +66,3 @@ def test_every_public_name_resolves_and_has_a_docstring():
         if callable(obj) and not isinstance(obj, type(tage_data.DEFAULT_VOCABULARY)):
             assert (obj.__doc__ or "").strip(), f"tage_data.{name} has no docstring"
 
-
-def test_importing_the_package_imports_no_extra():
-    code = ("import sys, tage_data; tage_data.load; "
-            "bad = [m for m in ('torch', 'spacy', 'textual', 'datasets', 'pyarrow', 'matplotlib') if m in sys.modules]; "
-            "sys.exit(f'imported: {bad}' if bad else 0)")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr

@@ -29,9 +29,10 @@ def test_every_package_folder_is_in_the_wheel_list():
 
 
 def test_tage_data_imports_nothing_above_it():
-    code = ("import sys, tage_data, tage_data.cli, tage_data.plugins; "
-            "bad = [m for m in ('tage_model', 'annotator', 'torch', 'textual', 'spacy') if m in sys.modules]; "
-            "sys.exit(f'imported: {bad}' if bad else 0)")
+    """Neither the packages above it nor any optional extra, even after touching the lazy API."""
+    code = ("import sys, tage_data, tage_data.cli, tage_data.plugins; tage_data.load; "
+            "bad = [m for m in ('tage_model', 'annotator', 'torch', 'textual', 'spacy', 'datasets', 'pyarrow', "
+            "'matplotlib') if m in sys.modules]; sys.exit(f'imported: {bad}' if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
 
