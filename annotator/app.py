@@ -1,18 +1,25 @@
-"""``tage annotate``: the Textual app. It holds an :class:`AnnotatorState` and two screens over it."""
+"""``tage annotate``: the Textual app. It holds an :class:`AnnotatorState` and two screens over it.
+
+Keys from the terminal go through :class:`annotator.keyrouter.KeyRouter` (in order, to the screen they were
+typed for); saves run in a worker thread, so the screen keeps answering while one writes.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from textual import events
 from textual.app import App
+from textual.worker import Worker, WorkerState
 
 from tage_data.errors import TageError
 
+from .keyrouter import KeyRouter
 from .keys import bindings, effective_keys
 from .screens.help import GuidelinesScreen, HelpScreen
 from .screens.instruction import InstructionScreen
 from .screens.queue import QueueScreen
-from .state import AnnotatorState
+from .state import AnnotatorState, describe_save
 
 
 class AnnotatorApp(App):
@@ -25,6 +32,9 @@ class AnnotatorApp(App):
         super().__init__()
         self.state = state
         self.keymap_overrides = dict(keymap or {})
+        self.key_router = KeyRouter(self, super().on_event)
+        self._quitting = False
+        self._save_again = False
 
     def _handle_exception(self, error: Exception) -> None:
         # A problem in the user's data (say, an unreadable line met while scrolling a lazily read queue)
@@ -38,9 +48,16 @@ class AnnotatorApp(App):
 
     user_error: TageError | None = None
 
+    async def on_event(self, event: events.Event) -> None:
+        if isinstance(event, events.Key) and not event.is_forwarded:
+            self.key_router.put(event)  # delivered in order, once the screen it is for is ready
+            return
+        await super().on_event(event)
+
     def on_mount(self) -> None:
         if self.keymap_overrides:
             self.set_keymap(self.keymap_overrides)
+        self.run_worker(self.key_router.run(), group="keys", name="keys")
         self.push_screen(QueueScreen(self.state))
         if self.state.message:
             self.notify(self.state.message, title="journal", timeout=10)
@@ -48,6 +65,12 @@ class AnnotatorApp(App):
     def show_instruction(self) -> None:
         if not isinstance(self.screen, InstructionScreen):
             self.push_screen(InstructionScreen(self.state))
+
+    def discard_typeahead(self, after: str) -> None:
+        """A command was refused: keys typed after it were meant for a picker that did not open."""
+        n = self.key_router.discard()
+        if n:
+            self.state.say(f"{self.state.message} (ignored {n} key{'s' if n > 1 else ''} typed after {after})")
 
     # --- actions available everywhere -----------------------------------------------------------------
 
@@ -59,18 +82,59 @@ class AnnotatorApp(App):
         if self.state.redo() and not isinstance(self.screen, InstructionScreen):
             self.show_instruction()
 
-    def save(self) -> bool:
+    def action_save(self) -> None:
+        if self.state.saving is not None:
+            self._save_again = True
+            self.state.say("a save is running; another follows it with what changed since")
+            return
+        self.start_save()
+
+    def start_save(self) -> bool:
+        """Start a save in a worker thread; False when there is nothing to save."""
         try:
-            self.state.save()
+            job = self.state.begin_save()
         except (TageError, OSError) as e:
-            text = e.message if isinstance(e, TageError) else str(e)
-            self.state.say(f"SAVE FAILED: {text} (your edits are safe in the journal)")
-            self.notify(text, title="save failed", severity="error", timeout=15)
+            self._save_failed(e)
             return False
+        if job is None:
+            self.state.say("nothing to save: every change is on disk")
+            return False
+        self.state.say("saving…")
+        self.set_timer(0.2, self._show_save_progress)
+        self.run_worker(job.run, thread=True, group="save", name="save", description="save", exit_on_error=False)
         return True
 
-    def action_save(self) -> None:
-        self.save()
+    def _show_save_progress(self) -> None:
+        job = self.state.saving
+        if job is None:
+            return
+        done, total = job.progress
+        self.state.say(f"saving… {done}/{total} files (keep working: every change is journaled)")
+        self.set_timer(0.2, self._show_save_progress)
+
+    def on_worker_state_changed(self, event: Worker.StateChanged) -> None:
+        worker = event.worker
+        if worker.name != "save" or event.state not in (WorkerState.SUCCESS, WorkerState.ERROR, WorkerState.CANCELLED):
+            return
+        if event.state is WorkerState.SUCCESS:
+            self.state.finish_save(worker.result)
+            self.state.say(describe_save(worker.result, self.state.store))
+        else:
+            self.state.finish_save(None)
+            self._save_failed(worker.error)
+            self._quitting = self._save_again = False
+            return
+        if self._save_again or self._quitting:
+            self._save_again = False
+            if self.start_save():
+                return
+        if self._quitting:
+            self._exit_now()
+
+    def _save_failed(self, error: BaseException | None) -> None:
+        text = error.message if isinstance(error, TageError) else str(error)
+        self.state.say(f"SAVE FAILED: {text} (your edits are safe in the journal)")
+        self.notify(text, title="save failed", severity="error", timeout=15)
 
     def action_help(self) -> None:
         self.push_screen(HelpScreen(effective_keys(self.keymap_overrides)))
@@ -79,9 +143,17 @@ class AnnotatorApp(App):
         self.push_screen(GuidelinesScreen())
 
     def action_quit_saving(self) -> None:
-        if self.save():
-            self.state.close()
-            self.exit()
+        """Save what changed and quit; with nothing changed, quit without writing anything."""
+        self._quitting = True
+        if self.state.saving is not None:
+            self.state.say("saving before quitting…")
+            return
+        if not self.start_save():
+            self._exit_now()
+
+    def _exit_now(self) -> None:
+        self.state.close()
+        self.exit()
 
 
 def run(corpus: Path, *, save_to: Path | None = None, annotator: str | None = None,

@@ -28,5 +28,7 @@ def annotate(
     state = run(corpus, save_to=save_to, annotator=annotator, keymap=load_keymap(keys))
     if state.store.dirty:
         msg.warn(f"unsaved changes are kept in the journal {state.journal.path}; they come back when you reopen")
+    elif state.last_save is None:
+        msg.good(f"no changes: nothing written to {state.store.target}")
     else:
-        msg.good(f"saved {len(state.store)} instructions to {state.store.target}")
+        msg.good(f"saved to {state.store.target}")

@@ -9,8 +9,11 @@ shown survives a crash.
 from __future__ import annotations
 
 import getpass
+import json
 import os
+import socket
 import time
+from bisect import bisect_left
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -22,9 +25,12 @@ from tage_data.findings import Finding
 from tage_data.inventory import DEFAULT_VOCABULARY, Inventory, load_inventory
 from tage_data.model import Instruction, Span, Status
 
-from . import edits
+from . import edits, saving
+from .filters import Filter, problem_matches
 from .journal import Journal, Replay
 from .store import CorpusStore, journal_path
+
+__all__ = ["AnnotatorState", "Change", "Filter", "problem_matches"]
 
 
 @dataclass(frozen=True)
@@ -33,61 +39,8 @@ class Change:
     before: Instruction
     after: Instruction
     label: str
-
-
-@dataclass
-class Filter:
-    """The queue filter, parsed from the search box: words, ``status:``, ``type:`` and ``problem:`` terms."""
-
-    text: str = ""
-    status: frozenset[Status] = frozenset()
-    task_type: str | None = None
-    problem: str | None = None  # a code prefix (TG3), "error", "warning" or "any"
-
-    @classmethod
-    def parse(cls, query: str) -> "Filter":
-        words, statuses, task_type, problem = [], set(), None, None
-        for part in query.split():
-            key, sep, value = part.partition(":")
-            key = key.lower()
-            if sep and key == "status":
-                for v in value.split(","):
-                    try:
-                        statuses.add(Status(v.replace("-", "_")))
-                    except ValueError:
-                        raise InputError(f"unknown status {v!r}", fix="use todo, in_progress, done or needs_review") from None
-            elif sep and key == "type":
-                task_type = value
-            elif sep and key == "problem":
-                problem = value or "any"
-            else:
-                words.append(part.lower())
-        return cls(" ".join(words), frozenset(statuses), task_type, problem)
-
-    @property
-    def empty(self) -> bool:
-        return not (self.text or self.status or self.task_type or self.problem)
-
-    def needs_instruction(self) -> bool:
-        return bool(self.text or self.task_type or self.problem)
-
-    def describe(self) -> str:
-        parts = [self.text] if self.text else []
-        parts += [f"status:{','.join(sorted(s.value for s in self.status))}"] if self.status else []
-        parts += [f"type:{self.task_type}"] if self.task_type else []
-        parts += [f"problem:{self.problem}"] if self.problem else []
-        return " ".join(parts)
-
-
-def problem_matches(findings: list[Finding], problem: str) -> bool:
-    p = problem.lower()
-    if p == "any":
-        return bool(findings)
-    if p in ("error", "errors"):
-        return any(f.severity == "error" for f in findings)
-    if p in ("warning", "warnings"):
-        return any(f.severity == "warning" for f in findings)
-    return any(f.code.lower().startswith(p) for f in findings)
+    element_before: edits.Path | None = None  # the tree element chosen before the edit (undo goes back to it)
+    element_after: edits.Path | None = None
 
 
 Listener = Callable[[str], None]
@@ -120,33 +73,40 @@ class AnnotatorState:
     # progress
     started: float = 0.0
     done_at_start: int = 0
+    done_this_session: set[int] = field(default_factory=set)  # marked done since opening (and still done)
     message: str = ""
+    saving: saving.SaveJob | None = None  # the save running now (in a worker thread)
+    last_save: saving.SaveResult | None = None
 
     _lock: int | None = None
     _listeners: list[Listener] = field(default_factory=list)
     _findings: dict[int, list[Finding]] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        return f"AnnotatorState({self.store!r}, current={self.current}, row={self.row})"
+
     # --- construction ------------------------------------------------------------------------------------
 
     @classmethod
     def open(cls, corpus: Path, *, save_to: Path | None = None, annotator: str | None = None, **kw) -> "AnnotatorState":
-        """Open a corpus and replay its journal, if it has one that belongs to it."""
+        """Open a corpus and replay its journal, if it has one that belongs to it. Opening writes nothing
+        (apart from the lock file) unless a killed session left something to clean up."""
         store = CorpusStore.open(Path(corpus), Path(save_to) if save_to else None)
-        lock = _lock(store.target)
+        who = annotator or default_annotator()
+        lock = _lock(store.target, who)
         journal = Journal(journal_path(store.target), store.target, store.fingerprint())
         try:
+            if not os.access(journal.path.parent, os.W_OK):
+                raise InputError("cannot write the journal: the folder is not writable", file=str(journal.path),
+                                 fix="the annotator journals every change beside the corpus; make that folder writable")
+            leftovers = saving.remove_leftovers(store.target)
             replay = journal.read()
-            state = cls(store=store, journal=journal, annotator=annotator or default_annotator(), replay=replay, **kw)
+            state = cls(store=store, journal=journal, annotator=who, replay=replay, **kw)
             for e in replay.entries:
                 if not 0 <= e.index < len(store) or store.get(e.index).id != e.id:
                     raise InputError(f"journal entry {e.seq} is for {e.id!r}, which is not instruction {e.index + 1} of the corpus",
                                      file=str(journal.path), fix="move the journal away if it belongs to another corpus")
                 store.put(e.index, e.instruction)
-            try:
-                journal.open_for_append(keep_existing=bool(replay.entries))
-            except OSError as e:
-                raise InputError(f"cannot write the journal: {e.strerror}", file=str(journal.path),
-                                 fix="the annotator journals every change beside the corpus; make that folder writable") from None
         except BaseException:
             journal.close()
             os.close(lock)
@@ -158,14 +118,18 @@ class AnnotatorState:
         msgs = []
         if store.recovered_save:
             msgs.append("an interrupted save was rolled back to the last complete corpus")
+        if leftovers:
+            msgs.append(f"removed {_count(len(leftovers), 'file')} an interrupted save left behind")
         if replay.entries:
-            msgs.append(f"recovered {len(replay.entries)} unsaved changes from the journal {journal.path.name}")
+            msgs.append(f"recovered {_count(len(replay.entries), 'unsaved change')} from the journal {journal.path.name}")
         if replay.stale:
             msgs.append(f"a journal older than the corpus was set aside as {replay.stale.name}")
         state.message = "; ".join(msgs)
         return state
 
     def close(self) -> None:
+        if self.saving is not None:
+            self.saving.done.wait()  # a save thread still writing: let it finish with the journal
         self.journal.close()
         if self._lock is not None:
             os.close(self._lock)  # releases the lock
@@ -197,7 +161,13 @@ class AnnotatorState:
     def findings(self, index: int) -> list[Finding]:
         f = self._findings.get(index)
         if f is None:
-            f = self._findings[index] = check_instruction(self.store.get(index), self.inventory)
+            ins = self.store.get(index)
+            f = check_instruction(ins, self.inventory)
+            if ins.status is Status.needs_review and ins.notes:
+                # "needs review, and here is why" is what the guidelines ask for when unsure, tasks or not
+                # (tage_data's TG603 still counts it; see docs/annotator.md)
+                f = [x for x in f if x.code != "TG603"]
+            self._findings[index] = f
             if len(self._findings) > 4096:
                 self._findings = {index: f}
         return f
@@ -208,7 +178,7 @@ class AnnotatorState:
     def progress(self) -> tuple[int, int, int, float]:
         """(done, total, done since opening, per hour since opening)."""
         done = self.done_count()
-        session = done - self.done_at_start
+        session = len(self.done_this_session)
         hours = max(self.clock() - self.started, 1e-9) / 3600
         return done, len(self.store), session, (session / hours if session > 0 else 0.0)
 
@@ -238,7 +208,10 @@ class AnnotatorState:
     # --- the queue -----------------------------------------------------------------------------------
 
     def set_view(self, flt: Filter, view: list[int] | range) -> None:
-        self.filter, self.view, self.row = flt, view, 0
+        """Show ``view``; the cursor stays on the instruction it was on (or the next one the view holds)."""
+        at = self.view[self.row] if self.view and 0 <= self.row < len(self.view) else 0
+        self.filter, self.view = flt, view
+        self.row = min(bisect_left(view, at), max(len(view) - 1, 0)) if view else 0
         self._notify("view")
 
     def matches(self, i: int, flt: Filter) -> bool:
@@ -256,13 +229,24 @@ class AnnotatorState:
             return False
         return True
 
-    def compute_view(self, flt: Filter, cancelled: Callable[[], bool] = lambda: False) -> list[int] | range | None:
+    def compute_view(self, flt: Filter, cancelled: Callable[[], bool] = lambda: False,
+                     progress: Callable[[int, int], None] | None = None) -> list[int] | range | None:
+        """The positions that pass ``flt`` (None when ``cancelled``); ``progress(done, of)`` now and then."""
         if flt.empty:
             return range(len(self.store))
+        candidates: set[int] | None = None
+        for pattern in flt.byte_patterns():
+            found = self.store.raw_matches(pattern)
+            if found is not None:
+                candidates = found if candidates is None else candidates & found
+        order = range(len(self.store)) if candidates is None else sorted(candidates | set(self.store.overlay))
         out = []
-        for i in range(len(self.store)):
-            if i % 2048 == 0 and cancelled():
-                return None
+        for k, i in enumerate(order):
+            if k % 2048 == 0:
+                if cancelled():
+                    return None
+                if progress is not None:
+                    progress(k, len(order))
             if self.matches(i, flt):
                 out.append(i)
         return out
@@ -304,6 +288,10 @@ class AnnotatorState:
         return True
 
     def move_cursor(self, delta: int, extend: bool = False) -> None:
+        self.move_cursor_to(self.cursor + delta, extend)
+
+    def move_cursor_to(self, token: int, extend: bool = False) -> None:
+        """Put the token cursor on ``token`` (clamped); ``extend`` grows the selection instead of moving it."""
         ins = self.instruction
         if ins is None or not ins.tokens:
             return
@@ -311,7 +299,7 @@ class AnnotatorState:
             self.anchor = self.cursor
         elif not extend:
             self.anchor = None
-        self.cursor = max(0, min(len(ins.tokens) - 1, self.cursor + delta))
+        self.cursor = max(0, min(len(ins.tokens) - 1, token))
         self._notify("cursor")
 
     def move_element(self, delta: int) -> None:
@@ -329,24 +317,39 @@ class AnnotatorState:
     # --- editing -------------------------------------------------------------------------------------
 
     def apply(self, new: Instruction, label: str, index: int | None = None, path: edits.Path | None = None,
-              *, record: bool = True) -> None:
-        """Journal an edit, then make it visible. A todo instruction becomes in progress on its first edit."""
+              *, record: bool = True) -> bool:
+        """Journal an edit, then make it visible. A todo instruction becomes in progress on its first edit.
+        Returns False (and shows nothing) when the journal cannot be written: an edit that is not durable is
+        not made."""
         index = self.current if index is None else index
         before = self.store.get(index)
+        chosen = self.element_path if index == self.current else None
         if record and new.status is Status.todo:
             new = new.model_copy(update={"status": Status.in_progress})
         new = new.model_copy(update={"annotator": self.annotator, "updated_at": self.now()})
-        self.journal.append(index, new, label)  # durable before anything shows it
-        self.store.put(index, new)
-        self._findings.pop(index, None)
-        if record:
-            self.undo_stack.append(Change(index, before, new, label))
-            self.redo_stack.clear()
+        try:
+            self.journal.append(index, new, label)  # durable before anything shows it
+        except OSError as e:
+            self.say(f"NOT CHANGED: cannot write the journal {self.journal.path}: {e.strerror}")
+            return False
+        self._put(index, before, new)
         if index == self.current:
             self._select_path(new, path)
             self.anchor = None
+        if record:
+            self.undo_stack.append(Change(index, before, new, label, chosen, self.element_path))
+            self.redo_stack.clear()
         self.message = label
         self._notify("edit")
+        return True
+
+    def _put(self, index: int, before: Instruction, new: Instruction) -> None:
+        self.store.put(index, new)
+        self._findings.pop(index, None)
+        if new.status is Status.done and before.status is not Status.done:
+            self.done_this_session.add(index)
+        elif new.status is not Status.done:
+            self.done_this_session.discard(index)
 
     def _require(self) -> Instruction:
         ins = self.instruction
@@ -442,12 +445,34 @@ class AnnotatorState:
         self.apply(new, f"move task {ti + 1} to {tj + 1}", path=(tj,))
         return True
 
-    def set_status(self, status: Status) -> None:
+    def set_status(self, status: Status, notes: tuple[str, ...] | None = None) -> bool:
         ins = self._require()
-        self.apply(ins.model_copy(update={"status": status}), f"mark {status.value}", path=self.element_path, record=True)
+        update = {"status": status} if notes is None else {"status": status, "notes": notes}
+        label = f"mark {status.value}" + (" with a note" if notes else "")
+        return self.apply(ins.model_copy(update=update), label, path=self.element_path, record=True)
 
     def mark_done(self) -> None:
         self.set_status(Status.done)
+
+    def mark_needs_review(self, note: str) -> bool:
+        """Needs review, with the reason as a note (required when there are no tasks yet: without one the
+        instruction would be an error, TG603)."""
+        ins = self._require()
+        note = note.strip()
+        if not note and not ins.tasks:
+            self.say("say why in a note: an instruction without tasks needs one to be marked needs review")
+            return False
+        notes = ins.notes + ((note,) if note and note not in ins.notes else ())
+        return self.set_status(Status.needs_review, notes)
+
+    def set_notes(self, notes: tuple[str, ...]) -> bool:
+        ins = self._require()
+        notes = tuple(n.strip() for n in notes if n.strip())
+        if notes == ins.notes:
+            self.say("notes unchanged")
+            return False
+        return self.apply(ins.model_copy(update={"notes": notes}), "edit notes" if notes else "remove notes",
+                          path=self.element_path)
 
     def errors_if_done(self) -> list[Finding]:
         """The validator's errors for the open instruction as it would be once marked done."""
@@ -458,7 +483,8 @@ class AnnotatorState:
         names = self.vocabularies()
         i = names.index(self.vocabulary) if self.vocabulary in names else -1
         self.vocabulary = names[(i + 1) % len(names)]
-        self.say(f"grounding layer: {self.vocabulary}")
+        self.message = f"grounding layer: {self.vocabulary}"
+        self._notify("layer")  # the tokens show the other layer's classes, the tree its groundings
 
     # --- history --------------------------------------------------------------------------------------
 
@@ -468,7 +494,7 @@ class AnnotatorState:
             return False
         c = self.undo_stack.pop()
         self.redo_stack.append(c)
-        self._restore(c.index, c.before, f"undo: {c.label}")
+        self._restore(c.index, c.before, f"undo: {c.label}", c.element_before)
         return True
 
     def redo(self) -> bool:
@@ -477,10 +503,10 @@ class AnnotatorState:
             return False
         c = self.redo_stack.pop()
         self.undo_stack.append(c)
-        self._restore(c.index, c.after, f"redo: {c.label}")
+        self._restore(c.index, c.after, f"redo: {c.label}", c.element_after)
         return True
 
-    def _restore(self, index: int, ins: Instruction, label: str) -> None:
+    def _restore(self, index: int, ins: Instruction, label: str, path: edits.Path | None) -> None:
         if index != self.current:
             # undo reaches across instruction switches: show the instruction it changes
             self.current = index
@@ -489,24 +515,69 @@ class AnnotatorState:
                 self.row = self.view.index(index) if isinstance(self.view, list) else index
             self._notify("open")
         # restoring writes the old state back verbatim (its annotator and timestamp too)
-        self.journal.append(index, ins, label)
-        self.store.put(index, ins)
-        self._findings.pop(index, None)
-        self.element = min(self.element, len(edits.elements(ins)) - 1)
+        before = self.store.get(index)
+        try:
+            self.journal.append(index, ins, label)
+        except OSError as e:
+            self.say(f"NOT CHANGED: cannot write the journal {self.journal.path}: {e.strerror}")
+            return
+        self._put(index, before, ins)
+        # the element chosen when the edit was made, so that the next a or m goes where it went then
+        paths = edits.elements(ins)
+        self.element = paths.index(path) if path in paths else min(self.element, len(paths) - 1)
         self.message = label
         self._notify("edit")
 
     # --- saving ---------------------------------------------------------------------------------------
 
-    def save(self) -> None:
-        self.store.save()
-        self.journal.rotate(self.store.fingerprint())
-        self.say(f"saved {len(self.store)} instructions to {self.store.target}")
+    def begin_save(self) -> saving.SaveJob | None:
+        """Plan a save of what is unsaved (None: nothing is); run the job in a thread, then finish_save."""
+        if self.saving is not None:
+            raise RuntimeError("a save is already running")
+        self.saving = saving.begin(self.store, self.journal)
+        if self.saving is not None:
+            self._notify("progress")
+        return self.saving
+
+    def finish_save(self, result: saving.SaveResult | None) -> None:
+        """On the UI thread, once the job ran (``None``: it failed; the edits stay unsaved and journaled)."""
+        self.saving = None
+        if result is not None:
+            self.store.saved(result.segments, result.manifest, result.versions)
+            self.last_save = result
+        self._notify("progress")
+
+    def save(self) -> bool:
+        """Save now, on this thread (tests and scripts; the app saves in a worker). False: nothing to save."""
+        job = self.begin_save()
+        if job is None:
+            self.say("nothing to save")
+            return False
+        try:
+            result = job.run()
+        except BaseException:
+            self.finish_save(None)
+            raise
+        self.finish_save(result)
+        self.say(describe_save(result, self.store))
+        return True
 
 
-def _lock(target: Path) -> int:
+def describe_save(result: saving.SaveResult, store: CorpusStore) -> str:
+    if not result.changed:
+        return f"saved: {store.target} already held every change"
+    mb = result.bytes_written / 1e6
+    return (f"saved {_count(len(result.versions), 'change')} to {store.target} "
+            f"({_count(result.files_written, 'file')}, {mb:.1f} MB, {result.seconds:.2f} s)")
+
+
+def _count(n: int, what: str) -> str:
+    return f"{n:,} {what}" + ("" if n == 1 else "s")
+
+
+def _lock(target: Path, annotator: str) -> int:
     """Hold ``<corpus>.lock`` for the session: two annotators on one corpus would interleave one journal.
-    The kernel drops the lock when the process dies, even by SIGKILL."""
+    The kernel drops the lock when the process dies, even by SIGKILL; the file says who holds it."""
     import fcntl
 
     path = target.with_name(target.name + ".lock")
@@ -518,10 +589,23 @@ def _lock(target: Path) -> int:
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
+        holder = _lock_holder(fd)
         os.close(fd)
-        raise InputError("another annotator has this corpus open", file=str(target),
+        raise InputError(f"another annotator has this corpus open{holder}", file=str(target),
                          fix="close the other `tage annotate`, or annotate a copy (merge them later)") from None
+    info = {"annotator": annotator, "pid": os.getpid(), "host": socket.gethostname(),
+            "since": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, (json.dumps(info) + "\n").encode(), 0)
     return fd
+
+
+def _lock_holder(fd: int) -> str:
+    try:
+        info = json.loads(os.pread(fd, 4096, 0) or b"{}")
+        return f" ({info['annotator']}, process {info['pid']} on {info['host']}, since {info['since']})"
+    except (OSError, ValueError, KeyError, TypeError):
+        return ""
 
 
 def default_annotator() -> str:

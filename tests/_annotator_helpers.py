@@ -41,6 +41,19 @@ def annotated(i: int = 9) -> Instruction:
                                                             for k in range(len(toks)))),))
 
 
+def files_state(root: Path) -> dict[str, tuple[int, int, str]]:
+    """Every file under ``root`` (but a session's lock file) with its mtime, size and sha256: what "writes
+    nothing" is checked against."""
+    import hashlib
+
+    out = {}
+    for p in sorted(Path(root).rglob("*")):
+        if p.is_file() and not p.name.endswith(".lock"):
+            st = p.stat()
+            out[str(p.relative_to(root))] = (st.st_mtime_ns, st.st_size, hashlib.sha256(p.read_bytes()).hexdigest())
+    return out
+
+
 def saved(folder: Path) -> dict[str, Instruction]:
     return {i.id: i for i in read_instructions(folder)}
 
@@ -57,18 +70,22 @@ def sync(fn):
     return wrapper
 
 
-async def settle(app) -> None:
-    """Wait until every message queue in the app is empty twice in a row: all keys sent are handled.
+async def settle(app, saves: bool = True) -> None:
+    """Wait until every message queue in the app is empty three times in a row and the app's key router holds
+    no key: all keys sent are handled.
 
     Handlers run in the test's event loop, so an empty queue everywhere means no key is waiting or
-    half-handled. Much faster than ``pilot.press``'s wait-for-CPU-idle (two 20 ms sleeps per key)."""
+    half-handled. With ``saves``, a save running in its worker thread counts as work not done either. Much faster than ``pilot.press``'s wait-for-CPU-idle (two 20 ms sleeps per key)."""
     import asyncio
 
     quiet = 0
-    for _ in range(5000):
+    router = getattr(app, "key_router", None)
+    for _ in range(10000):
         await asyncio.sleep(0.0005)
         nodes = [app, *(n for screen in app.screen_stack for n in screen.walk_children(with_self=True))]
-        busy = any(n.message_queue_size for n in nodes)
+        # keys the app's router still holds (typed ahead of a screen) count as work not done
+        busy = any(n.message_queue_size for n in nodes) or (router is not None and router.busy)
+        busy = busy or (saves and getattr(getattr(app, "state", None), "saving", None) is not None)
         quiet = 0 if busy else quiet + 1
         if quiet >= 3:
             return
@@ -86,11 +103,22 @@ def key_event(key: str):
     return events.Key(key, "\r" if key == "enter" else None)
 
 
-async def press(pilot, *keys: str) -> None:
-    """Press keys one at a time, each handled completely before the next (like ``pilot.press``, faster)."""
+async def press(pilot, *keys: str, saves: bool = True) -> None:
+    """Press keys one at a time, each handled completely before the next (like ``pilot.press``, faster);
+    ``saves=False`` does not wait for a save the key started."""
     app = pilot.app
     for key in keys:
         ev = key_event(key)
         ev.set_sender(app)
         app._driver.send_message(ev)
-        await settle(app)
+        await settle(app, saves)
+
+
+async def burst(pilot, *keys: str) -> None:
+    """Send keys all at once, as a fast typist (or a paste of keys) does, then wait until all are handled."""
+    app = pilot.app
+    for key in keys:
+        ev = key_event(key)
+        ev.set_sender(app)
+        app._driver.send_message(ev)
+    await settle(app)

@@ -40,7 +40,9 @@ async def main(corpus: Path, keys: list[str], reference: Path | None) -> None:
         if out:
             out.write(json.dumps(snapshot(state)) + "\n")
         for n, key in enumerate(keys, 1):
-            await press(pilot, key)  # returns once every message queue in the app is empty
+            # returns once every message queue in the app is empty (not waiting for a save's thread, so that
+            # kills land inside saves too)
+            await press(pilot, key, saves=False)
             if out:
                 out.write(json.dumps(snapshot(state)) + "\n")
             print(f"ACK {n}", flush=True)

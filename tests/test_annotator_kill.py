@@ -101,7 +101,7 @@ def kill_once(tmp: Path, pristine: Path, keys_file: Path, states: list[list[str]
     for line in rest.splitlines():  # ACKs that were already written when the kill landed
         last = int(line.split()[1])
     assert proc.returncode == -signal.SIGKILL, err[-2000:]
-    mid_save = any(p.name.startswith(f".{corpus.name}.") for p in tmp.iterdir())  # atomic save's temp or .old
+    mid_save = _save_left_something(tmp, corpus)
     got = recovered(corpus)
     matches = [k for k, s in enumerate(states) if s == got]
     assert matches, f"run {run}: the recovered corpus equals no state of the session (last ack {last})"
@@ -109,6 +109,22 @@ def kill_once(tmp: Path, pristine: Path, keys_file: Path, states: list[list[str]
         f"run {run}: recovered state {matches} but key {last} had been acknowledged")
     took_in_flight = last + 1 < len(states) and got == states[last + 1] != states[last]
     return last, took_in_flight, mid_save
+
+
+def _save_left_something(tmp: Path, corpus: Path) -> bool:
+    """Did the kill land inside a save? (a first save's folder beside the corpus, a shard or manifest not yet
+    renamed in, or a shard written but not yet listed)"""
+    if any(p.name.startswith(f".{corpus.name}.") for p in tmp.iterdir()):
+        return True
+    from annotator.saving import SHARD_NAME
+    from tage_data.corpus import read_manifest
+
+    listed = {f.path for f in read_manifest(corpus).files} if (corpus / "manifest.json").exists() else set()
+    for p in corpus.rglob("*"):
+        rel = str(p.relative_to(corpus))
+        if p.is_file() and (p.name.endswith(".tmp") or (SHARD_NAME.match(rel) and rel not in listed)):
+            return True
+    return False
 
 
 def soak(tmp_path: Path, kills: int, filler: int, seed: int, keys: list[str] = KEYS) -> None:

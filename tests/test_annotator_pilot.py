@@ -216,9 +216,9 @@ async def test_filters_status_type_text_problem(corpus):
         assert [st.store.get(i).id for i in st.view] == ["toy/009"]
         await press(pilot, "slash", "ctrl+u", *"kitchen", "enter")
         assert [st.store.get(i).id for i in st.view] == ["toy/001"]
-        await press(pilot, "escape")  # clear the filter
-        assert len(st.view) == 6
-        await press(pilot, "enter", "t")
+        await press(pilot, "escape")  # clear the filter: the cursor stays on the instruction it was on
+        assert len(st.view) == 6 and st.store.get(st.view[st.row]).id == "toy/001"
+        await press(pilot, "k", "enter", "t")
         await pick(pilot, "Placing")  # toy/000 now has a task without arguments (TG301)
         await press(pilot, "escape", "slash", "ctrl+u", *"problem:TG301", "enter")
         assert [st.store.get(i).id for i in st.view] == ["toy/000"]
@@ -278,7 +278,7 @@ async def test_journal_replayed_on_start_and_says_so(corpus):
     state.close()
     assert saved(corpus)["toy/000"].tasks == ()
     state2 = AnnotatorState.open(corpus, annotator="ann1")
-    assert "recovered 1 unsaved changes" in state2.message
+    assert "recovered 1 unsaved change " in state2.message
     app2 = AnnotatorApp(state2)
     async with app2.run_test(size=SIZE, notifications=True) as pilot:
         await pilot.pause()

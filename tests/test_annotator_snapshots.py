@@ -40,3 +40,16 @@ def test_argument_picker_with_usual_types_and_guidelines(snap_compare, app):
 
 def test_help_screen(snap_compare, app):
     assert snap_compare(app, press=["question_mark"], terminal_size=SIZE)
+
+
+def test_instruction_screen_at_60x20_keeps_the_current_element_in_view(snap_compare, tmp_path, monkeypatch):
+    # four tasks do not fit the tree's box at 60x20: with the last element chosen, the box has scrolled
+    from test_annotator_rough_edges import four_tasks
+
+    monkeypatch.chdir(tmp_path)
+    make_corpus(tmp_path / "corpus", [four_tasks()])
+    state = AnnotatorState.open("corpus", annotator="snap", clock=lambda: 0.0)
+    try:
+        assert snap_compare(AnnotatorApp(state), press=["j"] * 5 + ["enter"] + ["down"] * 10, terminal_size=(60, 20))
+    finally:
+        state.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -105,7 +106,10 @@ def test_save_keeps_layout_manifest_fields_and_extra_files(tmp_path):
     state.save()
     m = read_manifest(tmp_path / "c")
     assert (m.name, m.description, m.license) == ("toy", "invented", "MIT")
-    assert [(f.path, f.split, f.instructions) for f in m.files] == [("train.jsonl", "train", 1), ("dev.jsonl", "dev", 1)]
+    # the untouched file keeps its name; the edited one becomes a shard of its split (and the old file goes)
+    assert [(f.split, f.instructions) for f in m.files] == [("train", 1), ("dev", 1)]
+    assert m.files[0].path == "train.jsonl" and re.fullmatch(r"dev/0000000-[0-9a-f]{12}\.jsonl", m.files[1].path)
+    assert not (tmp_path / "c" / "dev.jsonl").exists()
     assert (tmp_path / "c" / "repairs.jsonl").read_text() == '{"id": "toy/000"}\n'
     assert saved(tmp_path / "c")["toy/001"].tasks[0].type == "Opening"
 
@@ -120,7 +124,8 @@ def test_single_jsonl_file_is_saved_in_place(tmp_path):
     state.add_task("Rotation")
     state.save()
     assert read_instructions(path)[0].tasks[0].type == "Rotation"
-    assert journal_path(path).exists()
+    # everything is saved: the journal is set aside as .prev, the next edit starts a new one
+    assert not journal_path(path).exists() and journal_path(path).with_name("queue.jsonl.journal.prev").exists()
 
 
 def test_bad_input_is_a_clear_error(tmp_path):
@@ -163,7 +168,8 @@ def test_every_edit_is_journaled_before_it_is_visible(tmp_path):
     corpus = make_corpus(tmp_path / "c")
     state = open_state(corpus)
     seen = []
-    state.subscribe(lambda what: seen.append(len(journal_path(corpus).read_bytes().splitlines())))
+    j = journal_path(corpus)
+    state.subscribe(lambda what: seen.append(len(j.read_bytes().splitlines()) if j.exists() else 0))
     state.open_instruction(0)
     state.add_task("Placing")
     # the listener ran after the journal already held header + 1 entry
@@ -180,11 +186,11 @@ def test_replay_on_start_then_save_rotates(tmp_path):
     s1.add_task("Changing_operational_state")
     s1.close()  # as if killed: never saved
     s2 = open_state(corpus)
-    assert "recovered 1 unsaved changes" in s2.message
+    assert "recovered 1 unsaved change " in s2.message
     assert s2.store.get(2).tasks[0].type == "Changing_operational_state"
     s2.save()
     assert saved(corpus)["toy/002"].tasks[0].type == "Changing_operational_state"
-    assert len(journal_path(corpus).read_bytes().splitlines()) == 1  # a fresh journal: header only
+    assert not journal_path(corpus).exists()  # every change is saved: no journal until the next edit
     s2.close()
     s3 = open_state(corpus)
     assert s3.message == "" and not s3.store.dirty
@@ -226,7 +232,7 @@ def test_kill_between_save_and_rotation_replays_nothing_stale(tmp_path, monkeypa
     s1 = open_state(corpus)
     s1.open_instruction(0)
     s1.add_task("Placing")
-    monkeypatch.setattr(Journal, "rotate", lambda self, fp: (_ for _ in ()).throw(KeyboardInterrupt()))
+    monkeypatch.setattr(Journal, "rotate", lambda *a: (_ for _ in ()).throw(KeyboardInterrupt()))
     with pytest.raises(KeyboardInterrupt):
         s1.save()  # the corpus is written, the journal not yet rotated
     monkeypatch.undo()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from rich.markdown import Markdown
 from rich.table import Table
+from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import VerticalScroll
@@ -13,11 +14,12 @@ from textual.widgets import Static
 
 from .. import guidelines
 from ..keys import ACTIONS, display_key
+from .base import KeyReady
 
 GROUPS = {"queue": "Queue (list of instructions)", "instruction": "Instruction view", "app": "Everywhere"}
 
 
-class HelpScreen(ModalScreen[None]):
+class HelpScreen(KeyReady, ModalScreen[None]):
     BINDINGS = [Binding("escape,q,question_mark", "close", "close")]
 
     def __init__(self, keys: dict[str, str]):
@@ -25,19 +27,27 @@ class HelpScreen(ModalScreen[None]):
         self.keys = keys
 
     def compose(self) -> ComposeResult:
+        # the binding ids (for a key file) take a column of their own only where there is room for it and
+        # a readable description; on a narrow terminal they go under the description, dimmed
+        wide = self.app.size.width >= 110
         table = Table(title="tage annotate: keys", expand=True, show_edge=False, show_header=True)
-        table.add_column("key", style="bold cyan", no_wrap=True, min_width=12)
-        table.add_column("does", ratio=1)
-        table.add_column("binding id", style="dim", no_wrap=True)
+        table.add_column("key", style="bold cyan", max_width=16)
+        table.add_column("does", ratio=1, min_width=30)
+        if wide:
+            table.add_column("binding id", style="dim", no_wrap=True)
         group = None
         for a in ACTIONS:
             where = a.id.split(".")[0]
             if where != group:
                 group = where
-                table.add_row(f"[bold]{GROUPS[where]}[/]", "", "", end_section=False)
-            table.add_row(display_key(self.keys.get(a.id, a.keys)), a.description, a.id)
-        table.add_row("[bold]Pickers[/]", "", "")
-        table.add_row("type · enter · escape", "filter · choose · cancel", "")
+                table.add_row("", f"[bold]{GROUPS[where]}[/]", *([""] if wide else []))
+            key = display_key(self.keys.get(a.id, a.keys))
+            if wide:
+                table.add_row(key, a.description, a.id)
+            else:
+                table.add_row(key, Text.assemble(a.description, (f"  {a.id}", "dim")))
+        table.add_row("", "[bold]Pickers[/]", *([""] if wide else []))
+        table.add_row("type · enter · escape", "filter · choose · cancel", *([""] if wide else []))
         with VerticalScroll(id="help"):
             yield Static(table)
             yield Static(Markdown("Keys are configurable: see *docs/annotator.md* (`--keys FILE`)."))
@@ -46,7 +56,7 @@ class HelpScreen(ModalScreen[None]):
         self.dismiss(None)
 
 
-class GuidelinesScreen(ModalScreen[None]):
+class GuidelinesScreen(KeyReady, ModalScreen[None]):
     BINDINGS = [Binding("escape,q", "close", "close")]
 
     def compose(self) -> ComposeResult:

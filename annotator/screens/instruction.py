@@ -8,21 +8,28 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer, Static
 
-from tage_data.inventory import load_vocabulary
 from tage_data.errors import InputError
-
+from tage_data.inventory import load_vocabulary
+from tage_data.model import Span, Status
 
 from ..keys import bindings
 from ..state import AnnotatorState
+from ..widgets.neighbours import Neighbours
 from ..widgets.problems import ProblemsPanel
 from ..widgets.progress import MessageLine, ProgressLine
 from ..widgets.task_tree import TaskTree
 from ..widgets.tokens import TokenView
+from .base import KeyReady
 from .confirm import ConfirmScreen
+from .note import PromptScreen
 from .picker import Choice, PickerScreen
 
 
-class InstructionScreen(Screen):
+def plural(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
+
+
+class InstructionScreen(KeyReady, Screen):
     BINDINGS = bindings("instruction")
 
     def __init__(self, state: AnnotatorState):
@@ -32,6 +39,7 @@ class InstructionScreen(Screen):
     def compose(self) -> ComposeResult:
         yield Static(id="instruction-title")
         yield ProgressLine(self.state, id="progress")
+        yield Neighbours(self.state, id="neighbours")
         yield TokenView(self.state, id="tokens")
         with Horizontal(id="instruction-body"):
             with Vertical(id="tree-box"):
@@ -39,7 +47,7 @@ class InstructionScreen(Screen):
             with Vertical(id="problems-box"):
                 yield ProblemsPanel(self.state, id="problems")
         yield MessageLine(self.state, id="message")
-        yield Footer()
+        yield Footer(compact=True)
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -54,8 +62,16 @@ class InstructionScreen(Screen):
             return
         ins = st.instruction
         where = st.store.where(st.current)
+        notes = f" · {plural(len(ins.notes), 'note')} (c)" if ins.notes else ""
         self.query_one("#instruction-title", Static).update(
-            f" {ins.id} · {ins.status.value} · {where}" + (f" · last edit {ins.annotator}" if ins.annotator else ""), layout=False)
+            f" {ins.id} · {ins.status.value} · {where}" + (f" · last edit {ins.annotator}" if ins.annotator else "")
+            + notes, layout=False)
+
+    def refuse(self, message: str, key: str) -> None:
+        """Say why a command cannot run, and drop the keys typed after it (meant for a picker that did not
+        open: they must not run as commands here)."""
+        self.state.say(message)
+        self.app.discard_typeahead(key)
 
     # --- moving ---------------------------------------------------------------------------------------
 
@@ -64,6 +80,16 @@ class InstructionScreen(Screen):
 
     def action_extend(self, delta: int) -> None:
         self.state.move_cursor(delta, extend=True)
+
+    def _token(self, token: int) -> int:
+        n = len(self.state.instruction.tokens)
+        return n + token if token < 0 else token
+
+    def action_move_to(self, token: int) -> None:
+        self.state.move_cursor_to(self._token(token))
+
+    def action_extend_to(self, token: int) -> None:
+        self.state.move_cursor_to(self._token(token), extend=True)
 
     def action_element(self, delta: int) -> None:
         self.state.move_element(delta)
@@ -77,18 +103,35 @@ class InstructionScreen(Screen):
     def action_back(self) -> None:
         self.app.pop_screen()
 
+    def action_find(self, extend: bool) -> None:
+        """Jump to a token by typing some of its letters (``f bowl enter`` instead of arrow after arrow)."""
+        st = self.state
+        toks = st.instruction.tokens
+        if not toks:
+            self.refuse("this instruction has no tokens", "f")
+            return
+        # tokens after the cursor first: "the next bowl" is the usual meaning
+        order = [*range(st.cursor + 1, len(toks)), *range(0, st.cursor + 1)]
+        choices = [Choice(f"{i} {toks[i]}") for i in order]
+        self._pick("extend the selection to which token?" if extend else "go to which token?", choices,
+                   lambda name: st.move_cursor_to(int(name.split(" ", 1)[0]), extend=extend), guidelines=False)
+
     # --- pickers --------------------------------------------------------------------------------------
 
-    def _types(self, kind: str, usual: frozenset[str] = frozenset()) -> list[Choice]:
+    def _types(self, kind: str, first: dict[str, str] | None = None) -> list[Choice]:
+        """The inventory's types of ``kind``; those in ``first`` (name -> why) offered first, in its order."""
         inv = self.state.inventory
         names = {"task": inv.task_types, "argument": inv.argument_types, "modifier": inv.modifier_types}[kind]
-        return [Choice(n, inv.descriptions.get(n, ""), n in usual) for n in names]
+        first = first or {}
+        ordered = [n for n in first if n in names] + [n for n in names if n not in first]
+        return [Choice(n, inv.descriptions.get(n, ""), n in first, first.get(n, "")) for n in ordered]
 
-    def _usual_arguments(self) -> frozenset[str]:
+    def _usual_arguments(self) -> dict[str, str]:
         ti = self.state.current_task
         if ti is None:
-            return frozenset()
-        return self.state.inventory.usual_arguments.get(self.state.instruction.tasks[ti].type, frozenset())
+            return {}
+        usual = self.state.inventory.usual_arguments.get(self.state.instruction.tasks[ti].type, frozenset())
+        return {n: "usual" for n in self.state.inventory.argument_types if n in usual}
 
     def _pick(self, title: str, choices: list[Choice], then, guidelines: bool = True) -> None:
         def chosen(name: str | None) -> None:
@@ -100,11 +143,14 @@ class InstructionScreen(Screen):
         return repr(self.state.instruction.phrase(self.state.selection))
 
     def action_task(self) -> None:
+        if not self.state.instruction.tokens:
+            self.refuse("this instruction has no tokens to annotate", "t")
+            return
         self._pick(f"task type for {self._phrase()}", self._types("task"), self.state.add_task)
 
     def action_argument(self) -> None:
         if self.state.current_task is None:
-            self.state.say("choose a task first: mark one with t, or move to one with up/down")
+            self.refuse("choose a task first: mark one with t, or move to one with up/down", "a")
             return
         self._pick(f"argument type for {self._phrase()} (task {self.state.current_task + 1})",
                    self._types("argument", self._usual_arguments()), self.state.add_argument)
@@ -114,29 +160,37 @@ class InstructionScreen(Screen):
         st = self.state
         ins = st.instruction
         if st.current_task is None:
-            st.say("choose a task first: mark one with t, or move to one with up/down")
+            self.refuse("choose a task first: mark one with t, or move to one with up/down", "r")
             return
-        seen: dict[str, object] = {}
+        seen: dict[str, Span] = {}
+        types_of: dict[Span, list[str]] = {}
         for t in ins.tasks:
             for a in t.arguments:
                 key = f"{a.span.start}-{a.span.end}_{ins.phrase(a.span).replace(' ', '_')}"
                 seen.setdefault(key, a.span)
+                types_of.setdefault(a.span, [])
+                if a.type not in types_of[a.span]:
+                    types_of[a.span].append(a.type)
         if not seen:
-            st.say("no argument spans to reuse yet")
+            self.refuse("no argument spans to reuse yet", "r")
             return
 
         def span_chosen(key: str) -> None:
             span = seen[key]
             st.cursor, st.anchor = span.end, span.start
+            # the types this span already has come first: sharing usually keeps the type
+            first = {n: "already on this span" for n in types_of[span]}
+            first.update({n: why for n, why in self._usual_arguments().items() if n not in first})
             self._pick(f"argument type for reused {ins.phrase(span)!r} (task {st.current_task + 1})",
-                       self._types("argument", self._usual_arguments()), lambda ty: st.add_argument(ty, span))
+                       self._types("argument", first), lambda ty: st.add_argument(ty, span))
 
-        self._pick("reuse which span?", [Choice(k, "") for k in seen], span_chosen, guidelines=False)
+        spans = [Choice(k, ", ".join(types_of[s])) for k, s in seen.items()]
+        self._pick("reuse which span?", spans, span_chosen, guidelines=False)
 
     def action_modifier(self) -> None:
         p = self.state.element_path
         if p is None or len(p) < 2:
-            self.state.say("choose an argument first (up/down in the task tree)")
+            self.refuse("choose an argument first (up/down in the task tree)", "m")
             return
         self._pick(f"modifier type for {self._phrase()}", self._types("modifier"), self.state.add_modifier)
 
@@ -144,7 +198,10 @@ class InstructionScreen(Screen):
         try:
             vocab = load_vocabulary(self.state.vocabulary)
         except InputError as e:
-            self.state.say(f"cannot ground: {e.message}")
+            self.refuse(f"cannot ground: {e.message}", "g")
+            return
+        if not self.state.instruction.tokens:
+            self.refuse("this instruction has no tokens to annotate", "g")
             return
         choices = [Choice(c.name, ", ".join(c.lexicon)) for c in vocab.classes]
         self._pick(f"{vocab.key} class for {self._phrase()}", choices, self.state.ground, guidelines=False)
@@ -156,13 +213,57 @@ class InstructionScreen(Screen):
         self.state.cycle_vocabulary()
 
     def action_edit(self) -> None:
+        from .. import edits
+
         p = self.state.element_path
         if p is None:
-            self.state.say("no element chosen (up/down in the task tree)")
+            self.refuse("no element chosen (up/down in the task tree)", "e")
             return
         kind = ("task", "argument", "modifier")[len(p) - 1]
-        usual = self._usual_arguments() if kind == "argument" else frozenset()
-        self._pick(f"new {kind} type", self._types(kind, usual), self.state.retype)
+        current = edits.element(self.state.instruction, p).type
+        first = {current: "current type"}
+        if kind == "argument":
+            first.update({n: why for n, why in self._usual_arguments().items() if n != current})
+        self._pick(f"new {kind} type (now {current})", self._types(kind, first), self.state.retype)
+
+    # --- notes and status -----------------------------------------------------------------------------
+
+    def action_note(self) -> None:
+        ins = self.state.instruction
+        self.app.push_screen(
+            PromptScreen("notes for this instruction (several: separate them with |)", " | ".join(ins.notes),
+                         "enter keeps them (empty removes them) · escape cancels"),
+            lambda text: None if text is None else self.state.set_notes(tuple(text.split("|"))))
+
+    def action_review(self) -> None:
+        ins = self.state.instruction
+        hint = "enter marks it needs review with this note · escape cancels"
+        if ins.notes:
+            hint = "notes so far: " + " | ".join(ins.notes) + "\n" + hint
+        self.app.push_screen(PromptScreen("needs review: why? (the guidelines ask for the reason)", "", hint),
+                             lambda text: None if text is None else self.state.mark_needs_review(text))
+
+    def action_done(self) -> None:
+        errors = self.state.errors_if_done()
+        if not errors:
+            self._done_and_next()
+            return
+
+        def answered(yes: bool) -> None:
+            if yes:
+                self._done_and_next()
+            else:
+                self.state.say("not marked done")
+
+        self.app.push_screen(ConfirmScreen(f"This instruction has {plural(len(errors), 'validation error')}. "
+                                           "Mark it done anyway?", [f"{f.code} {f.message}" for f in errors]), answered)
+
+    def _done_and_next(self) -> None:
+        st = self.state
+        if not st.set_status(Status.done):
+            return
+        if not st.step(1):
+            st.say("marked done; that was the last instruction " + ("of the filter" if not st.filter.empty else "of the queue"))
 
     # --- direct edits ---------------------------------------------------------------------------------
 
@@ -174,26 +275,3 @@ class InstructionScreen(Screen):
 
     def action_move_task(self, delta: int) -> None:
         self.state.move_task(delta)
-
-    def action_review(self) -> None:
-        from tage_data.model import Status
-
-        self.state.set_status(Status.needs_review)
-
-    def action_done(self) -> None:
-        errors = self.state.errors_if_done()
-        if not errors:
-            self.state.mark_done()
-            return
-
-        def answered(yes: bool) -> None:
-            if yes:
-                self.state.mark_done()
-            else:
-                self.state.say("not marked done")
-
-        self.app.push_screen(ConfirmScreen(f"This instruction has {len(errors)} validation errors. Mark it done anyway?",
-                                           [f"{f.code} {f.message}" for f in errors]), answered)
-
-
-

@@ -1,5 +1,10 @@
 """A fuzzy picker: type to filter, enter to choose, escape to cancel; the guidelines for the highlighted
-type are shown beside the list."""
+type are shown beside the list.
+
+Enter chooses from the filter text as it is at that moment (the list is re-ranked first if a change to
+the text has not reached it yet), and never when nothing matches; keys typed before the picker was ready
+are delivered to it by :mod:`annotator.keyrouter`.
+"""
 
 from __future__ import annotations
 
@@ -16,16 +21,18 @@ from textual.widgets.option_list import Option
 
 from .. import guidelines
 from ..fuzzy import rank
+from .base import KeyReady
 
 
 @dataclass(frozen=True)
 class Choice:
     name: str
     description: str = ""
-    usual: bool = False  # offered first (e.g. argument types the current task usually takes)
+    usual: bool = False  # preferred: offered first, and first among equally good matches
+    tag: str = ""  # why it is preferred, shown beside it ("usual", "current type", "already on this span")
 
 
-class PickerScreen(ModalScreen[str | None]):
+class PickerScreen(KeyReady, ModalScreen[str | None]):
     BINDINGS = [
         Binding("escape", "cancel", "cancel"),
         Binding("down", "move(1)", show=False),
@@ -35,10 +42,12 @@ class PickerScreen(ModalScreen[str | None]):
     def __init__(self, title: str, choices: list[Choice], show_guidelines: bool = True):
         super().__init__()
         self.title_text = title
-        self.choices = sorted(choices, key=lambda c: not c.usual)  # stable: usual first, then given order
+        self.choices = sorted(choices, key=lambda c: not c.usual)  # stable: preferred first, then given order
         self.by_name = {c.name: c for c in self.choices}
+        self.prefer = frozenset(c.name for c in self.choices if c.usual)
         self.show_guidelines = show_guidelines
         self.shown: list[str] = []
+        self.filled_for: str | None = None  # the filter text the list was last ranked for
 
     def compose(self) -> ComposeResult:
         with Vertical(id="picker"):
@@ -55,7 +64,8 @@ class PickerScreen(ModalScreen[str | None]):
 
     def _fill(self, query: str) -> None:
         options = self.query_one(OptionList)
-        self.shown = rank(query, [c.name for c in self.choices])
+        self.shown = rank(query, [c.name for c in self.choices], self.prefer)
+        self.filled_for = query
         options.clear_options()
         options.add_options([self._option(self.by_name[n]) for n in self.shown])
         options.highlighted = 0 if self.shown else None
@@ -63,8 +73,8 @@ class PickerScreen(ModalScreen[str | None]):
 
     def _option(self, c: Choice) -> Option:
         t = Text(c.name, "bold" if c.usual else "")
-        if c.usual:
-            t.append("  usual", "green")
+        if c.tag:
+            t.append(f"  {c.tag}", "green")
         return Option(t, id=c.name)
 
     def _guide(self) -> None:
@@ -87,9 +97,15 @@ class PickerScreen(ModalScreen[str | None]):
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         event.stop()
+        value = self.query_one(Input).value
+        if self.filled_for != value:
+            self._fill(value)  # never choose from a list ranked for other text than the one typed
         name = self.highlighted()
-        if name is not None:
-            self.dismiss(name)
+        if name is None:
+            self.query_one("#picker-title", Static).update(
+                Text.assemble((self.title_text, "bold"), ("  nothing matches ", "red"), (repr(value), "red bold")))
+            return
+        self.dismiss(name)
 
     def on_option_list_option_highlighted(self, event: OptionList.OptionHighlighted) -> None:
         self._guide()

@@ -25,8 +25,10 @@ class ProgressLine(StateView):
             t.append(f" · {pace:.0f}/h")
         if not self.state.filter.empty:
             t.append(f" · filter: {self.state.filter.describe()} ({len(self.state.view):,})", "cyan")
-        if self.state.store.dirty:
-            t.append(" · unsaved (journaled)", "yellow")
+        if self.state.saving is not None:
+            t.append(" · saving…", "bold yellow")
+        elif self.state.store.dirty:
+            t.append(f" · {len(self.state.store.unsaved):,} unsaved (journaled)", "yellow")
         if t.plain != self._shown:  # one fixed-height line: repaint it only when it changes, without layout
             self._shown = t.plain
             self.update(t, layout=False)

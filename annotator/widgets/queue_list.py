@@ -3,12 +3,15 @@ rendered (and only visible instructions parsed), however long the queue."""
 
 from __future__ import annotations
 
+import os
+
 from rich.segment import Segment
 from rich.style import Style
 from textual.geometry import Region, Size
 from textual.scroll_view import ScrollView
 from textual.strip import Strip
 
+from tage_data.errors import TageError
 from tage_data.model import Status
 
 from ..state import AnnotatorState
@@ -26,6 +29,7 @@ class QueueList(ScrollView, can_focus=True):
         self.state = state
         self._row = state.row
         self._lines: dict[tuple, Strip] = {}  # rendered rows, keyed by what they show
+        self.id_prefix, self.id_longest = common_id_prefix(state)
 
     def on_mount(self) -> None:
         self.state.subscribe(self._changed)
@@ -69,7 +73,7 @@ class QueueList(ScrollView, can_focus=True):
         i = view[row]
         store = self.state.store
         ins = store.get(i)
-        key = (i, store.version(i), row == self.state.row, width)
+        key = (row, i, store.version(i), row == self.state.row, width)
         strip = self._lines.get(key)
         if strip is None:
             if len(self._lines) > 512:
@@ -85,11 +89,13 @@ class QueueList(ScrollView, can_focus=True):
         check = Segment(f" ✘{errors:<2}", Style(color="red")) if errors else (
             Segment(f" ⚠{warnings:<2}", Style(color="yellow")) if warnings else Segment("    "))
         tasks = ",".join(t.type for t in ins.tasks)
+        id_width = max(8, min(40, width // 4, self.id_longest))
+        shown_id = ins.id[len(self.id_prefix):] if ins.id.startswith(self.id_prefix) else ins.id
         head = [
             Segment(f"{row + 1:>7} ", Style(dim=True)),
             Segment(STATUS_MARK[status], STATUS_STYLE[status]),
             check,
-            Segment(f" {ins.id:<24.24} ", Style(bold=True)),
+            Segment(f" {elide(shown_id, id_width):<{id_width}} ", Style(bold=True)),
             Segment(ins.text),
         ]
         if tasks:
@@ -97,3 +103,31 @@ class QueueList(ScrollView, can_focus=True):
         strip = Strip(head)
         base = self.get_component_rich_style("queue-list--cursor") if row == self.state.row else self.rich_style
         return strip.apply_style(base).crop_extend(0, width, base)
+
+
+def elide(text: str, width: int) -> str:
+    """``text`` in ``width`` characters: its start and its end (where ids differ) around an ellipsis."""
+    if len(text) <= width:
+        return text
+    head = (width - 1) // 3
+    return text[:head] + "…" + text[len(text) - (width - 1 - head):]
+
+
+def common_id_prefix(state: AnnotatorState, samples: int = 64) -> tuple[str, int]:
+    """The start most ids share (``alfred/train/trial_T2019``), up to a separator, judged from a sample of
+    the queue, and the longest id of the sample without it. The queue shows ids without the prefix (its
+    title names it); the prefix is empty when short."""
+    n = len(state.store)
+    if n == 0:
+        return "", 8
+    try:
+        m = min(samples, n)
+        ids = [state.store.get(k * (n - 1) // max(m - 1, 1)).id for k in range(m)]
+    except TageError:
+        return "", 24  # an unreadable line: the first draw reports it
+    prefix = os.path.commonprefix(ids) if len(ids) > 1 else ""
+    cut = max(prefix.rfind(c) for c in "/_-:") + 1
+    prefix = prefix[:cut]
+    if len(prefix) < 8 or not all(len(i) > len(prefix) for i in ids):
+        prefix = ""
+    return prefix, max(len(i) - len(prefix) for i in ids)

@@ -10,6 +10,7 @@ from tage_data.grounding import chunks
 
 from .. import edits
 from ..state import AnnotatorState
+from .task_tree import pronoun_for
 
 
 class TokenView(StateView):
@@ -18,10 +19,13 @@ class TokenView(StateView):
         self._lines = -1
 
     def on_resize(self) -> None:
-        self._changed("open")
+        # redraw for the new width once this layout pass is over (a relayout asked for during it is lost,
+        # leaving the height of the old width)
+        self._lines = -1
+        self.call_after_refresh(self._changed, "open")
 
     def _changed(self, what: str) -> None:
-        if what != "message":
+        if what not in ("message", "progress"):
             # a layout pass (a full repaint) only when the number of lines changes
             text = self.render_tokens(max(self.size.width, 40))
             lines = text.plain.count("\n")
@@ -36,6 +40,8 @@ class TokenView(StateView):
         sel = st.selection
         path = st.element_path
         focus = edits.element(ins, path).span if path is not None else None
+        # a pronoun the current argument stands for (coreference) is underlined with it
+        pronoun = pronoun_for(ins, path[0], focus) if path is not None and len(path) == 2 else None
         task_tokens = {i for t in ins.tasks for i in range(t.span.start, t.span.end + 1)}
         arg_tokens = {i for t in ins.tasks for a in t.arguments for i in range(a.span.start, a.span.end + 1)}
         layer = ins.layer(st.vocabulary)
@@ -65,7 +71,7 @@ class TokenView(StateView):
                     style = "bold cyan"
                 elif i in arg_tokens:
                     style = "green"
-                if focus is not None and focus.start <= i <= focus.end:
+                if focus is not None and focus.start <= i <= focus.end or i == pronoun:
                     style += " underline"
                 if sel.start <= i <= sel.end and st.anchor is not None:
                     style += " on dark_blue"
