@@ -163,10 +163,6 @@ class AnnotatorState:
         if f is None:
             ins = self.store.get(index)
             f = check_instruction(ins, self.inventory)
-            if ins.status is Status.needs_review and ins.notes:
-                # "needs review, and here is why" is what the guidelines ask for when unsure, tasks or not
-                # (tage_data's TG603 still counts it; see docs/annotator.md)
-                f = [x for x in f if x.code != "TG603"]
             self._findings[index] = f
             if len(self._findings) > 4096:
                 self._findings = {index: f}

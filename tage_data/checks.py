@@ -98,8 +98,10 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
     control = control_character_finding(ins.text)
     if control is not None:
         out.append(control)
-    if not ins.tasks and ins.status.value in ("done", "needs_review"):
-        out.append(Finding("", 0, "TG603", f"instruction is marked {ins.status.value} but has no tasks"))
+    # needs_review with a note is how an annotator says "unsure, and why" (the guidelines' `!`): valid untasked
+    if not ins.tasks and (ins.status.value == "done" or (ins.status.value == "needs_review" and not ins.notes)):
+        out.append(Finding("", 0, "TG603", f"instruction is marked {ins.status.value} but has no tasks",
+                           fix="add its tasks, or mark it needs_review with a note saying why"))
 
     def out_of_range(span, what: str) -> None:
         out.append(Finding("", 0, "TG112", f"{what} span {span} is outside the {n} tokens (0..{n - 1})",

@@ -185,3 +185,17 @@ def test_leakage_counts_test_prefixed_splits_and_only_annotated_instructions(tmp
     assert "TG803" in codes_of(jsonl(tmp_path, [a, b]))
     queue = [i.model_copy(update={"status": "todo"}) for i in (a, b)]
     assert codes_of(jsonl(tmp_path, queue)) == set()
+
+
+def test_needs_review_with_a_reason_is_valid_without_tasks(tmp_path):
+    """The guidelines: when unsure, mark needs review and say why (the annotator's `!` asks for the note)."""
+    from tage_data.checks import check_instruction
+    from tage_data.inventory import load_inventory
+    from tage_data.model import Instruction, Status
+
+    inv = load_inventory()
+    bare = Instruction(id="a", text="go there", tokens=("go", "there"), status="needs_review")
+    assert [f.code for f in check_instruction(bare, inv)] == ["TG603"]
+    assert check_instruction(bare.model_copy(update={"notes": "is 'there' a goal?"}), inv) == []
+    done = bare.model_copy(update={"status": Status.done, "notes": "a note does not make done valid"})
+    assert [f.code for f in check_instruction(done, inv)] == ["TG603"]
