@@ -1,13 +1,16 @@
 """The canonical corpus format: a folder with ``manifest.json`` and JSON Lines files, one instruction a line.
 
-Reading streams (memory stays flat in corpus size); writing is atomic: the whole folder is built beside
-the target and swapped in, so a failure never leaves half a corpus over a good one. A single ``.jsonl``
-file (no manifest) is read as a corpus too.
+Reading streams (memory stays flat in corpus size; a line is at most :data:`MAX_LINE_BYTES`); writing goes
+through the output guard (:mod:`tage_data.output_guard`): the whole folder is built beside the target and swapped
+in, so a failure never leaves half a corpus over a good one, and an input, a folder that is not a corpus or a full
+corpus about to become an empty one is never replaced. A single ``.jsonl`` file (no manifest) is read as a
+corpus too.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,9 +18,12 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from . import __version__
-from .atomic import atomic_directory, atomic_write, recover_directory
+from .atomic import atomic_write, recover_directory
 from .errors import InputError
+from .input_files import MAX_LINE_BYTES, check_path, line_too_long, regular_file
 from .model import Instruction
+from .names import RULE, name_problem
+from .output_guard import OutputKind, guarded_output, note_read
 from .splitfiles import SplitWriter, split_stem
 
 MANIFEST = "manifest.json"
@@ -64,32 +70,62 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
+MAX_MANIFEST_BYTES = 64 << 20  # a manifest lists files: a million entries fit
+
+
 def read_manifest(folder: Path) -> Manifest:
-    path = folder / MANIFEST
+    path = Path(folder) / MANIFEST
+    if not os.path.lexists(path):
+        raise InputError("no manifest.json in this folder", file=str(folder),
+                         fix="point at a corpus folder written by tage, or at a .jsonl file")
+    regular_file(path, "manifest", max_bytes=MAX_MANIFEST_BYTES)
     try:
         return Manifest.model_validate_json(path.read_bytes())
-    except FileNotFoundError:
-        raise InputError("no manifest.json in this folder", file=str(folder),
-                         fix="point at a corpus folder written by tage, or at a .jsonl file") from None
+    except OSError as e:
+        raise InputError(f"cannot read the manifest: {e.strerror or e}", file=str(path)) from None
     except ValidationError as e:
-        raise InputError(f"invalid manifest: {_first_error(e)}", file=str(path)) from None
+        raise InputError(f"invalid manifest: {_first_error(e)}", file=str(path),
+                         fix="re-save the corpus with tage, or correct manifest.json") from None
+
+
+def member_problem(folder: Path, name: str) -> str | None:
+    """Why a file a manifest lists cannot be read as a member of ``folder``, or None: it must be a relative path of
+    plain names (names.py's rule, each part; the annotator keeps shards in one subfolder per split) that, links
+    followed, stays inside the folder."""
+    parts = name.split("/")
+    for part in parts:
+        if (problem := name_problem(part)) is not None:
+            return f"{problem}" if len(parts) == 1 else f"its part {part!r}: {problem}"
+    root = os.path.realpath(folder)
+    if not os.path.realpath(Path(folder) / name).startswith(root + os.sep):
+        return f"it is a link to {os.path.realpath(Path(folder) / name)}, outside the corpus folder"
+    return None
 
 
 def corpus_files(path: Path) -> list[Path]:
-    """The JSON Lines files of a corpus folder (in manifest order) or the single file given."""
+    """The JSON Lines files of a corpus folder (in manifest order) or the single file given. A manifest entry
+    that would read outside the folder is refused, never opened."""
     path = Path(path)
     recover_directory(path)
+    check_path(path, fix="pass a corpus folder written by tage, or a .jsonl file")
     if path.is_dir():
-        if (path / MANIFEST).exists():
-            return [path / f.path for f in read_manifest(path).files]
-        files = sorted(path.glob("*.jsonl"))
-        if not files:
-            raise InputError("folder holds no manifest.json and no .jsonl files", file=str(path),
-                             fix="pass a corpus folder written by tage, or a .jsonl file")
-        return files
-    if not path.exists():
-        raise InputError("no such file or folder", file=str(path))
-    return [path]
+        if os.path.lexists(path / MANIFEST):
+            files = []
+            for f in read_manifest(path).files:
+                if (problem := member_problem(path, f.path)) is not None:
+                    raise InputError(f"the manifest lists {f.path!r}, which is not a file of this folder: {problem}",
+                                     file=str(path / MANIFEST), fix=f"list the corpus's own files by names of {RULE}")
+                files.append(path / f.path)
+        else:
+            files = sorted(path.glob("*.jsonl"))
+            if not files:
+                raise InputError("folder holds no manifest.json and no .jsonl files", file=str(path),
+                                 fix="pass a corpus folder written by tage, or a .jsonl file")
+    else:
+        files = [path]
+    for f in files:
+        note_read(f)
+    return files
 
 
 def _first_error(e: ValidationError) -> str:
@@ -106,14 +142,26 @@ def parse_line(line: str | bytes, file: Path | str, lineno: int) -> Instruction:
                          fix="see the format specification in README.md, or run `tage validate` for every problem") from None
 
 
-def iter_lines(file: Path) -> Iterator[tuple[int, bytes]]:
-    """(1-based line number, line) for every non-blank line of a JSON Lines file."""
+def iter_lines(file: Path, limit: int = MAX_LINE_BYTES) -> Iterator[tuple[int, bytes]]:
+    """(1-based line number, line) for every non-blank line of a JSON Lines file. The file must be a regular file
+    (a device such as /dev/zero never ends), and a line longer than ``limit`` bytes is refused with its line."""
+    regular_file(file, "JSON Lines file")
     try:
         fh = open(file, "rb")
     except OSError as e:
         raise InputError(f"cannot read: {e.strerror}", file=str(file)) from None
     with fh:
-        for lineno, line in enumerate(fh, 1):
+        lineno = 0
+        while True:
+            try:
+                line = fh.readline(limit + 1)
+            except OSError as e:
+                raise InputError(f"cannot read: {e.strerror}", file=str(file), line=lineno + 1) from None
+            if not line:
+                return
+            lineno += 1
+            if len(line) > limit and not line.endswith(b"\n"):  # readline stops at limit + 1 bytes
+                raise line_too_long(file, lineno, limit)
             if line.strip():
                 yield lineno, line
 
@@ -170,29 +218,42 @@ def corpus_layout(instructions: Iterable[Instruction], *, split_files: bool = Tr
         yield Placed(file, split, ins)
 
 
+def _held(folder: Path) -> int:
+    return sum(f.instructions for f in read_manifest(folder).files)
+
+
+CORPUS_OUTPUT = OutputKind("tagE corpus folder", MANIFEST, _held)
+
 ExtraFiles = Iterable[Path] | Callable[[], Mapping[str, str | bytes]]
 
 
 def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, name: str, split_files: bool = True,
                  file_of: Callable[[int, Instruction], tuple[str, str | None]] | None = None,
-                 extra_files: ExtraFiles = (), **manifest_fields) -> Manifest:
+                 extra_files: ExtraFiles = (), inputs: Iterable[Path | str] = (), allow_empty: bool = False,
+                 **manifest_fields) -> Manifest:
     """Write a corpus folder atomically: one ``<split>.jsonl`` per split (``instructions.jsonl`` if none).
 
     ``file_of(index, instruction) -> (file name, split)`` chooses another layout (the annotator keeps the one it
     opened). ``extra_files`` go in beside the instruction files, inside the same swap: paths to copy (the
     annotator keeps an importer's repairs.jsonl), or a function called once every instruction is written that
-    returns ``{file name: content}`` (an importer's report, which is complete only then).
+    returns ``{file name: content}`` (an importer's report, which is complete only then; it may also raise to
+    stop the write, as ``tage split`` does when its input changed meanwhile).
+
+    The output guard checks ``folder`` first: it must not be or hold one of ``inputs`` (every file or folder the
+    caller reads), and may only be missing, empty or an earlier corpus folder; an earlier corpus holding
+    instructions is not replaced by an empty one unless ``allow_empty``.
     """
     folder = Path(folder)
-    if folder.exists() and (folder.is_file() or (any(folder.iterdir()) and not (folder / MANIFEST).exists())):
-        raise InputError("refusing to replace something that is not a tagE corpus folder", file=str(folder),
-                         fix="choose a new output folder, or remove it first")
     counts: dict[str, int] = {}
     split_of: dict[str, str | None] = {}
     vocabularies: set[str] = set()
-    with atomic_directory(folder) as tmp:
+    with guarded_output(folder, CORPUS_OUTPUT, inputs=inputs, allow_empty=allow_empty,
+                        count=lambda: sum(counts.values())) as tmp:
         with SplitWriter(tmp) as out:
             for placed in corpus_layout(instructions, split_files=split_files, file_of=file_of):
+                if placed.file not in counts and (problem := member_problem(tmp, placed.file)) is not None:
+                    raise InputError(f"the file {placed.file!r} cannot be a file of the corpus folder: {problem}",
+                                     file=str(folder), fix=f"use {RULE}")
                 out.write(placed.file, dump_instruction(placed.instruction) + "\n")
                 counts[placed.file] = counts.get(placed.file, 0) + 1
                 split_of.setdefault(placed.file, placed.split)
@@ -209,7 +270,7 @@ def write_corpus(folder: Path | str, instructions: Iterable[Instruction], *, nam
 def _write_extra_files(tmp: Path, extra_files: ExtraFiles, taken: set[str], folder: Path) -> None:
     contents = extra_files() if callable(extra_files) else {Path(p).name: Path(p).read_bytes() for p in extra_files}
     for file, content in contents.items():
-        if file in taken or Path(file).name != file or file.startswith("."):
+        if file in taken or name_problem(file) is not None:
             raise InputError(f"the file {file!r} cannot go beside the instruction files (it is one of them, "
                              "or not a plain file name)", file=str(folder),
                              fix="rename the extra file")

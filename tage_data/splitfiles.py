@@ -13,8 +13,8 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import IO, TypeVar
 
-from .errors import InputError
 from .model import Instruction
+from .names import check_file_name
 
 UNSPLIT = "instructions"  # the file stem of instructions without a split
 
@@ -22,12 +22,10 @@ T = TypeVar("T")
 
 
 def split_stem(split: str | None) -> str:
-    """The file stem of a split; a name that would put its file elsewhere (``../x``, ``a/b``, ``.x``) is refused."""
-    stem = split or UNSPLIT
-    if Path(stem).name != stem or stem.startswith(".") or "\\" in stem:
-        raise InputError(f"split name {stem!r} cannot be a file name",
-                         fix="a split name holds no '/' or '\\' and does not start with '.'")
-    return stem
+    """The file stem of a split. The data model already refuses a split name that is not a plain file name
+    (names.py), but an instruction built with ``model_copy`` or ``model_construct`` is not validated: every
+    writer checks again here, so no split name can put a file outside its folder (``../x``, ``a/b``, ``/x``)."""
+    return check_file_name(split or UNSPLIT, "split name")
 
 
 def by_split(instructions: Iterable[Instruction], convert: Callable[[Instruction], T], report,

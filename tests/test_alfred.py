@@ -390,3 +390,15 @@ def test_any_crowd_text_gives_valid_instructions(tmp_path_factory, trials, mode,
     assert len({i.id for i in queue}) == len(queue)
     assert sum(i.provenance.extra["count"] for i in queue) == report_.sentences - report_.empty
     assert [f for f in validate_paths([_written(queue, tmp_path_factory.mktemp("v"))]) if f.severity == "error"] == []
+
+
+def test_control_characters_of_the_crowd_text_are_dropped_and_kept_raw(tmp_path):
+    """An escape a browser let through is no word: `tage validate` reports it (TG604), so the queue leaves it out;
+    the raw sentence keeps it."""
+    f = tmp_path / "annotations.jsonl"
+    raw = "Walk\x1b to the\x07 sink.\x00"
+    f.write_text(json.dumps({"split": "train", "trial": "t", "anns": [{"task_desc": raw, "high_descs": ["\x1b"]}]})
+                 + "\n", encoding="utf-8")
+    (ins,) = iter_alfred(f)
+    assert ins.tokens == ("Walk", "to", "the", "sink", ".") and ins.provenance.extra["raw"] == raw
+    assert [x for x in validate_paths([_written([ins], tmp_path)]) if x.severity == "error"] == []

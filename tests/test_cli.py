@@ -15,7 +15,7 @@ def test_help_lists_the_commands(tage):
 
 def test_import_of_a_missing_folder(tage, tmp_path):
     r = tage("import", "tage-release", tmp_path / "nope", "-o", tmp_path / "out")
-    assert r.code == 2 and "not a folder" in r.err and "Traceback" not in r.err + r.out
+    assert r.code == 2 and "no such file or folder" in r.err and "Traceback" not in r.err + r.out
     assert not (tmp_path / "out").exists()
 
 

@@ -97,7 +97,7 @@ def test_failed_write_leaves_the_old_corpus(tmp_path):
 def test_refuses_to_replace_a_folder_that_is_not_a_corpus(tmp_path):
     (tmp_path / "x").mkdir()
     (tmp_path / "x" / "precious.txt").write_text("keep me")
-    with pytest.raises(InputError, match="not a tagE corpus"):
+    with pytest.raises(InputError, match="not an earlier tagE corpus folder"):
         write_corpus(tmp_path / "x", [], name="t")
     assert (tmp_path / "x" / "precious.txt").read_text() == "keep me"
 
@@ -138,6 +138,9 @@ def test_import_corpus_writes_instructions_report_and_metadata_in_one_swap(tmp_p
             self.info = CorpusInfo.from_recipe("huric", name="toy", version="7")
             self.report, self.fail = {"read": 0}, fail
 
+        def inputs(self):
+            return ()
+
         def instructions(self):
             for i in range(3):
                 self.report["read"] += 1
@@ -153,15 +156,59 @@ def test_import_corpus_writes_instructions_report_and_metadata_in_one_swap(tmp_p
     assert (m.name, m.version, m.license) == ("toy", "7", "Apache-2.0")  # the recipe's, but for what was overridden
     assert json.loads((tmp_path / "c" / "toy-report.json").read_text()) == {"read": 3}
     before = {p.name: p.read_bytes() for p in (tmp_path / "c").iterdir()}
-    with pytest.raises(OSError):
+    with pytest.raises(InputError, match="disk full"):
         import_corpus(Toy(fail=True), tmp_path / "c")
     assert {p.name: p.read_bytes() for p in (tmp_path / "c").iterdir()} == before
 
 
 def test_a_split_name_that_is_not_a_file_name_is_refused(tmp_path):
-    for split in ("../evil", "a/b", ".hidden"):
+    """The data model refuses such a split (names.py), but a model_copy is not validated: the writer checks too."""
+    go = Instruction(id="a", text="go", tokens=("go",))
+    for split in ("../evil", "a/b", ".hidden", "/abs/x", "valid seen"):
         with pytest.raises(InputError, match="cannot be a file name"):
-            write_corpus(tmp_path / "c", [Instruction(id="a", text="go", tokens=("go",), split=split)], name="t")
+            write_corpus(tmp_path / "c", [go.model_copy(update={"split": split})], name="t")
         assert sorted(p.name for p in tmp_path.iterdir()) == []  # nothing beside the corpus either
-    write_corpus(tmp_path / "c", [Instruction(id="a", text="go", tokens=("go",), split="valid seen ü")], name="t")
-    assert [p.name for p in (tmp_path / "c").iterdir() if p.suffix == ".jsonl"] == ["valid seen ü.jsonl"]
+    write_corpus(tmp_path / "c", [go.model_copy(update={"split": "valid_seen.2"})], name="t")
+    assert [p.name for p in (tmp_path / "c").iterdir() if p.suffix == ".jsonl"] == ["valid_seen.2.jsonl"]
+
+
+def test_a_file_layout_cannot_leave_the_folder(tmp_path):
+    go = Instruction(id="a", text="go", tokens=("go",))
+    for name in ("../x.jsonl", "/tmp/x.jsonl", "a/../../x.jsonl", ".x.jsonl"):
+        with pytest.raises(InputError, match="cannot be a file of the corpus folder"):
+            write_corpus(tmp_path / "c", [go], name="t", file_of=lambda i, ins, name=name: (name, None))
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    m = write_corpus(tmp_path / "c", [go], name="t", file_of=lambda i, ins: ("train/0000000-x.jsonl", "train"))
+    assert [f.path for f in m.files] == ["train/0000000-x.jsonl"] and read_instructions(tmp_path / "c") == [go]
+
+
+@pytest.mark.parametrize("entry", ["../../secret.jsonl", "ABSOLUTE", "sub/../../secret.jsonl", "link.jsonl"])
+def test_readers_never_open_a_manifest_entry_outside_the_folder(tmp_path, entry):
+    """Measured: a manifest listing ../../etc/passwd made stats and export read that file."""
+    secret = tmp_path / "secret.jsonl"
+    write_jsonl(secret, [Instruction(id="secret", text="TOP SECRET", tokens=("TOP", "SECRET"))])
+    folder = tmp_path / "deep" / "er"
+    folder.parent.mkdir()
+    write_corpus(folder, [Instruction(id="a", text="go", tokens=("go",))], name="t")
+    if entry == "link.jsonl":
+        (folder / entry).symlink_to(secret)
+    m = json.loads((folder / "manifest.json").read_text())
+    m["files"].append({"path": str(secret) if entry == "ABSOLUTE" else entry, "sha256": "0" * 64, "instructions": 1})
+    (folder / "manifest.json").write_text(json.dumps(m))
+    with pytest.raises(InputError) as e:
+        list(iter_records(folder))
+    assert "not a file of this folder" in e.value.message and e.value.file.endswith("manifest.json")
+    assert "TOP SECRET" not in str(e.value)
+
+
+def test_a_manifest_or_member_that_cannot_be_read_is_one_message(tmp_path):
+    folder = tmp_path / "c"
+    write_corpus(folder, [Instruction(id="a", text="go", tokens=("go",), split="train")], name="t")
+    (folder / "manifest.json").write_text('{"name": ')
+    with pytest.raises(InputError, match="invalid manifest") as e:
+        list(iter_records(folder))
+    assert e.value.file.endswith("manifest.json")
+    (folder / "manifest.json").unlink()
+    (folder / "manifest.json").symlink_to("manifest.json")
+    with pytest.raises(InputError, match="symbolic link loop"):
+        list(iter_records(folder))

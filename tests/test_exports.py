@@ -308,10 +308,18 @@ def test_spans_outside_the_tokens_are_skipped_not_truncated(tmp_path):
 
 
 def test_unsafe_split_names_are_refused(tmp_path):
-    ins = Instruction(id="a", text="go", tokens=("go",), split="../evil")
-    with pytest.raises(InputError, match="cannot be a file name"):
-        export_docbin([ins], tmp_path / "out")
-    assert not (tmp_path / "out").exists()
+    """The data model refuses such a split (names.py), but a model_copy is not validated: every writer checks."""
+    from tage_data.exports.hf_datasets import export_hf_datasets
+    from tage_data.exports.release import export_release
+
+    ins = Instruction(id="a", text="go", tokens=("go",), tasks=(Task(span=Span(start=0, end=0), type="Motion"),),
+                      grounding=(GroundingLayer(vocabulary="tage-release@1", tags=("O",)),))
+    for split in ("../evil", "/tmp/evil", "a b"):
+        bad = ins.model_copy(update={"split": split})
+        for export in (export_docbin, export_conll, export_seq2seq, export_hf_datasets, export_release):
+            with pytest.raises(InputError, match="cannot be a file name"):
+                export([bad], tmp_path / "out")
+            assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 def test_cli_exports_and_spacy_import_round_trip(tage, tmp_path):

@@ -195,7 +195,7 @@ def test_refuses_a_folder_it_did_not_write_and_keeps_an_earlier_export_on_failur
     export_hf_hub(HOUSEHOLD, out)
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     bad = tmp_path / "bad.jsonl"
-    bad.write_text(dump_instruction(go(1, "no good")) + "\n", encoding="utf-8")
+    bad.write_text(dump_instruction(go(1, "train").model_copy(update={"split": "no good"})) + "\n", encoding="utf-8")
     r = tage("export", "hf-hub", bad, "-o", out)
     assert r.code == 2 and "'no good'" in r.err and "Traceback" not in r.err
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before

@@ -324,10 +324,10 @@ def test_a_failure_writing_the_report_leaves_the_output_as_it_was(tmp_path, monk
 
     monkeypatch.setattr(json, "dumps", disk_full)  # the report is the only JSON the importer writes itself
     monkeypatch.setattr(json, "dump", disk_full)
-    with pytest.raises(OSError):
+    with pytest.raises(InputError, match="disk full"):  # one message, no traceback
         import_huric(FIXTURES, out, HuricOptions(resolve_pronouns=True))
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-    with pytest.raises(OSError):
+    with pytest.raises(InputError, match="disk full"):
         import_huric(FIXTURES, tmp_path / "new")
     assert not (tmp_path / "new").exists()  # not a corpus without its report
 

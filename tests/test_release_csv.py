@@ -68,8 +68,8 @@ def test_export_skips_and_lists_what_a_row_cannot_hold(tmp_path):
 
 
 def test_export_refuses_a_split_name_that_is_not_a_file_name(tmp_path):
-    ins = Instruction(id="a", text="go", tokens=("go",), split="../evil", tasks=(Task(span=Span(start=0, end=0),
-                                                                                      type="Motion"),))
+    ins = Instruction(id="a", text="go", tokens=("go",), tasks=(Task(span=Span(start=0, end=0), type="Motion"),))
+    ins = ins.model_copy(update={"split": "../evil"})  # the model refuses it; a copy is not validated
     with pytest.raises(InputError, match="cannot be a file name"):
         export_release([ins], tmp_path / "out")
     assert not (tmp_path / "evil.csv").exists() and not (tmp_path / "out").exists()
@@ -135,7 +135,7 @@ def test_a_failure_writing_the_repair_log_leaves_the_output_as_it_was(tmp_path, 
         raise OSError("disk full")
 
     monkeypatch.setattr(json, "dumps", disk_full)  # the repair log is the only JSON the importer writes itself
-    with pytest.raises(OSError):
+    with pytest.raises(InputError, match="cannot write the output: disk full"):  # one message, no traceback
         import_release(release, out)
     assert not out.exists()  # not a corpus without its repairs.jsonl
     monkeypatch.undo()
@@ -143,7 +143,7 @@ def test_a_failure_writing_the_repair_log_leaves_the_output_as_it_was(tmp_path, 
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     assert "repairs.jsonl" in before
     monkeypatch.setattr(json, "dumps", disk_full)
-    with pytest.raises(OSError):
+    with pytest.raises(InputError, match="disk full"):
         import_release(release, out)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 

@@ -26,6 +26,7 @@ import hashlib
 import json
 import random
 import re
+import unicodedata
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ from typing import Any
 
 from ..corpus import iter_lines
 from ..errors import InputError
+from ..input_files import MiB, check_path, regular_file
 from ..extras import require
 from ..jsonfile import load_json
 from ..model import Instruction, Provenance, Status
@@ -41,6 +43,7 @@ from ..text import identity_key
 from .base import Converter, CorpusInfo, import_corpus
 
 CORPUS = "alfred"
+MAX_TRAJ_BYTES = 64 * MiB  # a traj_data.json holds one trial's plan and language: a few MB at most
 SPLITS = ("train", "valid_seen", "valid_unseen", "tests_seen", "tests_unseen")
 FIELDS = ("task_desc", "high_descs")
 NO_TASK_TYPE = "none"  # the balancing group of trials without a task type (the test splits)
@@ -145,6 +148,12 @@ def normalise(raw: str, mode: str = "space") -> str:
     return text
 
 
+def _printable(text: str) -> str:
+    """The text without control characters other than whitespace (an escape a crowd worker's browser let through
+    is no word, and `tage validate` reports it as TG604); the raw sentence keeps them, in provenance."""
+    return text if text.isprintable() else "".join(c for c in text if c.isspace() or unicodedata.category(c) != "Cc")
+
+
 def _check_mode(mode: str) -> None:
     if mode not in NORMALISATIONS:
         raise InputError(f"unknown normalisation {mode!r}", fix=f"use one of {', '.join(NORMALISATIONS)}")
@@ -184,8 +193,9 @@ def _layout(path: Path) -> tuple[str | None, str | None, str]:
 
 
 def read_traj_file(path: Path) -> Trial:
-    """The language of one ``traj_data.json``."""
+    """The language of one ``traj_data.json`` (read whole: at most :data:`MAX_TRAJ_BYTES`)."""
     path = Path(path)
+    regular_file(path, "traj_data.json", max_bytes=MAX_TRAJ_BYTES)
     try:
         data = load_json(path, what="traj_data.json")
     except InputError as e:
@@ -235,15 +245,13 @@ def read_annotations_jsonl(path: Path) -> Iterator[Trial]:
 
 def iter_trials(path: Path | str) -> Iterator[Trial]:
     """Every trial under ``path``: a traj_data.json, a folder of them (any depth), or annotations.jsonl."""
-    path = Path(path)
-    if path.is_file():
+    path = check_path(path, fix="pass a traj_data.json file, a split folder, the json_2.1.0 folder, or annotations.jsonl")
+    if not path.is_dir():
         if path.suffix == ".jsonl":
             yield from read_annotations_jsonl(path)
         else:
             yield read_traj_file(path)
         return
-    if not path.is_dir():
-        raise InputError("no such file or folder", file=str(path))
     files = sorted(path.rglob("traj_data.json"))
     if files and (path / "annotations.jsonl").exists():
         raise InputError("this folder holds both annotations.jsonl and traj_data.json files", file=str(path),
@@ -274,8 +282,9 @@ def _key(split: str | None, text: str) -> bytes:
 
 def _compared(s: Sentence, mode: str, fold: bool) -> tuple[str, bytes] | None:
     """The sentence's text to tokenise and its folding key; None when nothing is left of it after normalising."""
-    text = normalise(s.raw, mode)
-    same = identity_key(s.raw) if mode == "identity" else text
+    folded = normalise(s.raw, mode)
+    text = _printable(folded)
+    same = identity_key(s.raw) if mode == "identity" else folded
     if not text.split() or not same:
         return None
     return text, (_key(s.trial.split, same) if fold else _key(None, s.id))
@@ -517,11 +526,15 @@ class AlfredConverter(Converter[ImportReport]):
                                         citation=CITATION)
         self.report = ImportReport()
 
+    def inputs(self) -> tuple[Path, ...]:
+        return (self.path,)
+
     def instructions(self) -> Iterator[Instruction]:
         return iter_alfred(self.path, self.selection, mode=self.mode, fold=self.fold, report=self.report)
 
 
 def import_alfred(path: Path | str, out: Path | str, selection: Selection = Selection(), *, mode: str = "space",
-                  fold: bool = True, name: str = CORPUS) -> ImportReport:
+                  fold: bool = True, name: str = CORPUS, allow_empty: bool = False) -> ImportReport:
     """Write the queue as a canonical corpus folder at ``out`` (atomically: a failure leaves ``out`` as it was)."""
-    return import_corpus(AlfredConverter(path, selection, mode=mode, fold=fold, name=name), out)
+    return import_corpus(AlfredConverter(path, selection, mode=mode, fold=fold, name=name), out,
+                         allow_empty=allow_empty)

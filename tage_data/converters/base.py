@@ -7,7 +7,8 @@ source's instructions, and fills :attr:`Converter.report` (repairs, counts, prob
 
 :func:`import_corpus` is the one function that writes a converter's corpus: the instruction files, the report
 files the converter asks for (``repairs.jsonl``, ``huric-report.json``) and the manifest go into one atomic
-swap, so a failure at any point, writing the report included, leaves the output folder as it was.
+swap, so a failure at any point, writing the report included, leaves the output folder as it was. The converter
+names what it reads (:meth:`Converter.inputs`), so that the output guard refuses an output that is or holds it.
 
     report = import_corpus(ReleaseConverter(folder), out)
 """
@@ -66,6 +67,10 @@ class Converter(ABC, Generic[R]):
     report: R
 
     @abstractmethod
+    def inputs(self) -> tuple[Path, ...]:
+        """The files and folders it reads: the output must not be or hold one of them."""
+
+    @abstractmethod
     def instructions(self) -> Iterator[Instruction]:
         """Every instruction, in order, filling :attr:`report`. A problem that makes the source unusable raises
         :class:`~tage_data.errors.InputError` (nothing is written); a problem with one item is the report's."""
@@ -76,11 +81,12 @@ class Converter(ABC, Generic[R]):
         return {}
 
 
-def import_corpus(converter: Converter[R], output: Path | str) -> R:
-    """Write the converter's corpus and report files at ``output`` in one atomic swap; returns its report."""
+def import_corpus(converter: Converter[R], output: Path | str, *, allow_empty: bool = False) -> R:
+    """Write the converter's corpus and report files at ``output`` in one atomic swap; returns its report. An
+    earlier corpus with instructions is not replaced by an empty one unless ``allow_empty``."""
     info = converter.info
     write_corpus(output, converter.instructions(), name=info.name, extra_files=converter.report_files,
-                 **info.manifest_fields())
+                 inputs=converter.inputs(), allow_empty=allow_empty, **info.manifest_fields())
     return converter.report
 
 
@@ -114,6 +120,9 @@ class ReadBack(Converter[SplitCounts]):
     @abstractmethod
     def read(path: Path) -> Iterator[Instruction]:
         """The export's instructions."""
+
+    def inputs(self) -> tuple[Path, ...]:
+        return (self.path,)
 
     def instructions(self) -> Iterator[Instruction]:
         return self.report.counted(self.read(self.path))

@@ -671,6 +671,9 @@ class HuricConverter(Converter[HuricReport]):
         self.info = CorpusInfo.from_recipe(CORPUS, version=VERSION)
         self.report = HuricReport()
 
+    def inputs(self) -> tuple[Path, ...]:
+        return (self.folder, self.readme)
+
     def instructions(self) -> Iterator[Instruction]:
         tables = read_readme_tables(self.readme) if self.readme.exists() else None
         counts = ConvertedCounts()
@@ -684,9 +687,9 @@ class HuricConverter(Converter[HuricReport]):
 
 
 def import_huric(folder: Path, out: Path, options: HuricOptions = HuricOptions(),
-                 readme: Path | None = None) -> HuricReport:
+                 readme: Path | None = None, *, allow_empty: bool = False) -> HuricReport:
     """Convert a HuRIC folder into a tagE corpus at ``out`` and compare the result with HuRIC's README."""
-    return import_corpus(HuricConverter(folder, options, readme), out)
+    return import_corpus(HuricConverter(folder, options, readme), out, allow_empty=allow_empty)
 
 
 # ----------------------------------------------------------------------------------------------- README check

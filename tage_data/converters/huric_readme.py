@@ -14,7 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
+from ..input_files import MiB, read_bytes
 
+MAX_README_BYTES = 4 * MiB  # HuRIC's README is 20 KB
 _TAG = re.compile(r"<[^>]+>")
 _LANGUAGE_TABLES = {"2": "en", "3": "it"}
 _TABLE1_ROWS = {"number of examples": "examples", "number of frames": "frame_types",
@@ -94,8 +96,6 @@ def _read_frame_table(lines: list[str], lang: str, tables: ReadmeTables) -> None
 
 def read_readme_tables(path: Path) -> ReadmeTables:
     try:
-        return parse_readme_tables(Path(path).read_text(encoding="utf-8"))
-    except OSError as e:
-        raise InputError(f"cannot read the HuRIC README: {e.strerror}", file=str(path)) from None
+        return parse_readme_tables(read_bytes(path, "HuRIC README", max_bytes=MAX_README_BYTES).decode("utf-8"))
     except UnicodeDecodeError as e:
         raise InputError(f"the HuRIC README is not UTF-8 (byte {e.start})", file=str(path)) from None

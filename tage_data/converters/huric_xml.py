@@ -11,6 +11,9 @@ Both frameElement shapes of the HuRIC README are read::
     <frameElement> <type name="Theme" semanticHead="3"/> <span startId="2" endId="3"/> </frameElement>
 
 and ``semanticHead`` may be absent in either.
+
+A file is read whole, and parsing takes about 50 times its size in memory (a 50 MB file took 85 s and 2.4 GB):
+a file past :data:`MAX_HRC_BYTES` is refused before it is read, as a problem of that file.
 """
 
 from __future__ import annotations
@@ -23,6 +26,9 @@ from defusedxml import DTDForbidden, EntitiesForbidden, ExternalReferenceForbidd
 from defusedxml.ElementTree import DefusedXMLParser
 
 from ..errors import InputError
+from ..input_files import MiB, read_bytes
+
+MAX_HRC_BYTES = 1 * MiB  # HuRIC 2.1's largest file is 9 KB: one command, its tokens, frames and semantic map
 
 
 @dataclass(frozen=True)
@@ -252,8 +258,8 @@ def read_hrc(path: Path, display: str | None = None) -> HuricExample:
     """Read one ``.hrc`` file. ``display`` is the name used in error messages (default: the path)."""
     name = display or str(path)
     try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise HuricFileError(f"cannot read: {e.strerror}", file=name) from None
+        data = read_bytes(path, "HuRIC file", max_bytes=MAX_HRC_BYTES)
+    except InputError as e:
+        raise HuricFileError(e.message, file=name, fix=e.fix) from None
     root, lines = parse_xml(data, name)
     return _Reader(root, lines, name).read()

@@ -11,6 +11,7 @@ every repair in ``repairs.jsonl`` beside the instruction files. No row is droppe
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,7 @@ from ..codecs.spanstring import scan_span_string
 from ..errors import InputError, ParseError
 from ..findings import Finding
 from ..grounding import tags_from_chunks
+from ..input_files import MiB, check_path, regular_file
 from ..inventory import DEFAULT_VOCABULARY, Inventory, Vocabulary, load_inventory, load_vocabulary
 from ..model import GroundingLayer, Instruction, Provenance, Status, Task
 from .base import Converter, CorpusInfo, import_corpus
@@ -29,6 +31,7 @@ from .base import Converter, CorpusInfo, import_corpus
 CORPUS = "tage-release"  # also the name of its recipe in corpora/recipes
 SPLITS = ("train", "dev", "test")
 REPAIR_LOG = "repairs.jsonl"
+MAX_CSV_BYTES = 256 * MiB  # a CSV is read whole; the release's train.csv is 270 KB
 
 
 @dataclass
@@ -152,15 +155,19 @@ def analyse_row(row: ReleaseRow, split: str | None, inv: Inventory | None = None
 
 
 def release_files(folder: Path) -> list[tuple[str, Path]]:
-    """(split, csv path) of a release folder (``data/*.csv`` or ``*.csv``)."""
-    folder = Path(folder)
+    """(split, csv path) of a release folder (``data/*.csv`` or ``*.csv``); each must be a regular file of at
+    most :data:`MAX_CSV_BYTES` (it is read whole)."""
+    fix = "pass the release folder that holds data/train.csv"
+    folder = check_path(Path(folder), fix=fix)
     if not folder.is_dir():
-        raise InputError("not a folder", file=str(folder), fix="pass the release folder that holds data/train.csv")
+        raise InputError("not a folder", file=str(folder), fix=fix)
     data = folder / "data" if (folder / "data").is_dir() else folder
-    found = [(s, data / f"{s}.csv") for s in SPLITS if (data / f"{s}.csv").exists()]
+    found = [(s, data / f"{s}.csv") for s in SPLITS if os.path.lexists(data / f"{s}.csv")]
     if not found:
         raise InputError("no train.csv, dev.csv or test.csv here", file=str(data),
                          fix="pass the release folder (with data/train.csv, data/dev.csv, data/test.csv)")
+    for _, path in found:
+        regular_file(path, "release CSV", max_bytes=MAX_CSV_BYTES)
     return found
 
 
@@ -192,6 +199,9 @@ class ReleaseConverter(Converter[ImportReport]):
         self.info = CorpusInfo.declared(name, description=f"{name}, imported from release-format CSV files by tage.")
         self.report = ImportReport()
 
+    def inputs(self) -> tuple[Path, ...]:
+        return (self.folder,)
+
     def instructions(self) -> Iterator[Instruction]:
         report = self.report
         for a in iter_release(self.folder, corpus=self.name):  # a file-level CSV error raises: nothing is written
@@ -214,7 +224,7 @@ class ReleaseConverter(Converter[ImportReport]):
         return {REPAIR_LOG: "".join(json.dumps(entry, ensure_ascii=False) + "\n" for entry in self.report.log)}
 
 
-def import_release(folder: Path | str, out: Path | str, *, name: str = CORPUS) -> ImportReport:
+def import_release(folder: Path | str, out: Path | str, *, name: str = CORPUS, allow_empty: bool = False) -> ImportReport:
     """Convert a release folder into a canonical corpus at ``out`` (atomic), with ``repairs.jsonl`` beside
     the instruction files: one line per repair or unrepairable finding, naming the row."""
-    return import_corpus(ReleaseConverter(folder, name=name), out)
+    return import_corpus(ReleaseConverter(folder, name=name), out, allow_empty=allow_empty)

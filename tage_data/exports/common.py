@@ -1,24 +1,25 @@
-"""What every export shares: one file per split, a folder written atomically, an ``export.json`` note."""
+"""What every export shares: one file per split, a folder written atomically, an ``export.json`` note.
+
+The note is also the export's marker for the output guard (:mod:`tage_data.output_guard`): an export replaces
+only a missing or empty folder or an earlier export of the same format, whole (no file of an earlier export
+survives it), never the folder holding its input, and an export with instructions is not replaced by one
+without unless ``allow_empty``.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import json
-import re
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..atomic import atomic_directory
 from ..errors import InputError
 from ..jsonfile import load_json
+from ..output_guard import OutputKind, check_output, guarded_output
 
 INFO = "export.json"
-UNSPLIT = "instructions"  # the file stem of instructions without a split, as in the canonical corpus
-
-
-_SAFE_STEM = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
 def span_outside(ins) -> str | None:
@@ -31,15 +32,6 @@ def span_outside(ins) -> str | None:
     return None
 
 
-def split_key(split: str | None) -> str:
-    """The file stem for a split; a split name that is not a plain file name is refused."""
-    key = split or UNSPLIT
-    if not _SAFE_STEM.fullmatch(key):
-        raise InputError(f"split name {key!r} cannot be a file name",
-                         fix="use letters, digits, '_', '-' and '.' in split names")
-    return key
-
-
 @dataclass
 class ExportReport:
     written: Counter = field(default_factory=Counter)  # instructions per split file
@@ -50,21 +42,31 @@ class ExportReport:
         return sum(self.written.values())
 
 
+def export_kind(fmt: str) -> OutputKind:
+    """An export of ``fmt``: a folder whose export.json names the format; it holds what its note counts."""
+    def held(folder: Path) -> int:
+        files = read_info(folder, fmt).get("files")
+        if not isinstance(files, dict) or not all(isinstance(n, int) for n in files.values()):
+            raise InputError(f"its {INFO} does not count the instructions of each file", file=str(folder / INFO))
+        return sum(files.values())
+
+    return OutputKind(f"`tage export {fmt}` output", INFO, held)
+
+
 @contextlib.contextmanager
-def export_folder(out: Path | str, fmt: str) -> Iterator[Path]:
-    """A temp folder that replaces ``out`` only when the block succeeds. ``out`` may be missing, empty, or
-    an earlier export (it holds ``export.json``); anything else is refused rather than overwritten."""
-    check_replaceable(out, fmt)
-    with atomic_directory(out) as tmp:
+def export_folder(out: Path | str, fmt: str, report: ExportReport, *, inputs: Iterable[Path | str] = (),
+                  allow_empty: bool = False) -> Iterator[Path]:
+    """A temp folder that replaces ``out``, whole, only when the block succeeds and the output guard agrees
+    (``out`` missing, empty, or an earlier export of ``fmt`` holding none of ``inputs``; not an earlier
+    export with instructions replaced by one with none, unless ``allow_empty``)."""
+    with guarded_output(out, export_kind(fmt), inputs=inputs, allow_empty=allow_empty,
+                        count=lambda: report.total) as tmp:
         yield tmp
 
 
-def check_replaceable(out: Path | str, fmt: str) -> None:
-    """Refuse an output that exists and is not an earlier export (before any work is done)."""
-    out = Path(out)
-    if out.exists() and (out.is_file() or (any(out.iterdir()) and not (out / INFO).exists())):
-        raise InputError(f"refusing to replace something that is not a tage {fmt} export", file=str(out),
-                         fix="choose a new output folder, or remove it first")
+def check_replaceable(out: Path | str, fmt: str, inputs: Iterable[Path | str] = ()) -> None:
+    """The output guard's checks, before any work is done (an export that builds its files in memory first)."""
+    check_output(out, export_kind(fmt), inputs)
 
 
 def write_info(folder: Path, fmt: str, report: ExportReport, drops: str, **extra) -> None:

@@ -14,7 +14,8 @@ from pathlib import Path
 from ..errors import InputError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
-from .common import ExportReport, export_folder, split_files, split_key, write_info
+from ..splitfiles import split_stem
+from .common import ExportReport, export_folder, split_files, write_info
 
 FORMAT = "conll"
 SUFFIX = ".conll"
@@ -30,10 +31,12 @@ class Sentence:
     tags: tuple[str, ...]
 
 
-def export_conll(instructions: Iterable[Instruction], out: Path | str, *,
-                 vocabulary: str = DEFAULT_VOCABULARY) -> ExportReport:
+def export_conll(instructions: Iterable[Instruction], out: Path | str, *, vocabulary: str = DEFAULT_VOCABULARY,
+                 inputs: Iterable[Path | str] = (), allow_empty: bool = False) -> ExportReport:
+    """Write ``<split>.conll`` files; ``inputs`` (what ``instructions`` are read from) and ``allow_empty`` go to
+    the output guard (:func:`common.export_folder`)."""
     report = ExportReport()
-    with export_folder(out, FORMAT) as tmp:
+    with export_folder(out, FORMAT, report, inputs=inputs, allow_empty=allow_empty) as tmp:
         handles: dict[str, object] = {}
         try:
             for ins in instructions:
@@ -47,7 +50,7 @@ def export_conll(instructions: Iterable[Instruction], out: Path | str, *,
                 if len(layer.tags) != len(ins.tokens) or any(not t or t != t.strip() or "\t" in t for t in layer.tags):
                     report.skipped.append((ins.id, "the layer does not have one plain tag per token"))
                     continue
-                key = split_key(ins.split)
+                key = split_stem(ins.split)
                 fh = handles.get(key)
                 if fh is None:
                     fh = handles[key] = open(tmp / f"{key}{SUFFIX}", "w", encoding="utf-8", newline="\n")

@@ -30,7 +30,7 @@ from ..grounding import chunks
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
 from ..splitfiles import by_split
-from .common import ExportReport, check_replaceable, export_folder, span_outside, split_files, split_key, write_info
+from .common import ExportReport, check_replaceable, export_folder, span_outside, split_files, write_info
 
 FORMAT = "spacy"
 SUFFIX = ".spacy"
@@ -174,7 +174,7 @@ def encode_docbins(instructions: Iterable[Instruction], report: ExportReport, *,
 
     bins: dict[str, DocBin] = {}
     with _entry_points_read_once():
-        for key, doc in by_split(instructions, lambda ins: doc_of(ins, vocab, vocabulary), report, key=split_key):
+        for key, doc in by_split(instructions, lambda ins: doc_of(ins, vocab, vocabulary), report):
             bins.setdefault(key, DocBin(store_user_data=True)).add(doc)
         return {key: db.to_bytes() for key, db in bins.items()}
 
@@ -196,16 +196,17 @@ def decode_docbin(data: bytes, where: str) -> Iterator[Instruction]:
                 raise InputError(f"Doc {i} cannot be read back: {e}", file=where) from None
 
 
-def export_docbin(instructions: Iterable[Instruction], out: Path | str, *,
-                  vocabulary: str = DEFAULT_VOCABULARY) -> ExportReport:
-    """Write ``<split>.spacy`` files; ``vocabulary`` names the grounding layer that becomes ``doc.ents``."""
+def export_docbin(instructions: Iterable[Instruction], out: Path | str, *, vocabulary: str = DEFAULT_VOCABULARY,
+                  inputs: Iterable[Path | str] = (), allow_empty: bool = False) -> ExportReport:
+    """Write ``<split>.spacy`` files; ``vocabulary`` names the grounding layer that becomes ``doc.ents``;
+    ``inputs`` and ``allow_empty`` go to the output guard."""
     require("nlp", "spaCy DocBin files")
     import spacy
 
-    check_replaceable(out, FORMAT)
+    check_replaceable(out, FORMAT, inputs)  # before the Docs are built
     report = ExportReport()
     files = encode_docbins(instructions, report, vocabulary=vocabulary)
-    with export_folder(out, FORMAT) as tmp:
+    with export_folder(out, FORMAT, report, inputs=inputs, allow_empty=allow_empty) as tmp:
         for key, data in files.items():
             (tmp / f"{key}{SUFFIX}").write_bytes(data)
         write_info(tmp, FORMAT, report, DROPS, ents=vocabulary, spacy_version=spacy.__version__)

@@ -21,8 +21,8 @@ from typing import Any
 from ..errors import InputError
 from ..extras import import_module
 from ..model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Task
-from ..splitfiles import group_by_split
-from .common import ExportReport, check_replaceable, export_folder, split_key, write_info
+from ..splitfiles import group_by_split, split_stem
+from .common import ExportReport, check_replaceable, export_folder, write_info
 
 FORMAT = "hf-datasets"
 DROPS = "nothing: every field of every instruction is kept"
@@ -90,7 +90,7 @@ def instruction_of(row: dict[str, Any]) -> Instruction:
 
 def dataset_split_name(split: str | None) -> str:
     """The DatasetDict key: the split itself where ``datasets`` accepts it (``\\w+(\\.\\w+)*``)."""
-    key = split_key(split)
+    key = split_stem(split)
     if not _SPLIT_NAME.fullmatch(key):
         raise InputError(f"split {key!r} is not a name a DatasetDict accepts",
                          fix="use letters, digits, '_' and '.' in split names")
@@ -123,13 +123,15 @@ def decode_dataset_dict(dd, where: str) -> Iterator[Instruction]:
                 raise InputError(f"row {i} is not a tagE instruction: {e}", file=where) from None
 
 
-def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str) -> ExportReport:
-    """Save a DatasetDict at ``out``. Rows of a split are held in memory until it is built."""
+def export_hf_datasets(instructions: Iterable[Instruction], out: Path | str, *, inputs: Iterable[Path | str] = (),
+                       allow_empty: bool = False) -> ExportReport:
+    """Save a DatasetDict at ``out``. Rows of a split are held in memory until it is built. ``inputs`` and
+    ``allow_empty`` go to the output guard."""
     datasets = require_datasets("tage export hf-datasets")
-    check_replaceable(out, FORMAT)
+    check_replaceable(out, FORMAT, inputs)  # before the rows are built
     report = ExportReport()
     dd = encode_dataset_dict(instructions, report)
-    with export_folder(out, FORMAT) as tmp:
+    with export_folder(out, FORMAT, report, inputs=inputs, allow_empty=allow_empty) as tmp:
         dd.save_to_disk(str(tmp / "dataset"))
         write_info(tmp, FORMAT, report, DROPS, datasets_version=datasets.__version__)
     return report

@@ -16,8 +16,9 @@ from ..codecs.seq2seq import Seq2SeqTask, parse_seq2seq, write_seq2seq
 from ..errors import InputError, ParseError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
+from ..splitfiles import split_stem
+from .common import ExportReport, export_folder, read_info, span_outside, split_files, write_info
 from .release import instruction_to_seq2seq
-from .common import ExportReport, export_folder, read_info, span_outside, split_files, split_key, write_info
 
 FORMAT = "seq2seq"
 FORMATS = ("jsonl", "tsv")
@@ -47,11 +48,12 @@ def pair_of(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY) -> tuple[str
 
 
 def export_seq2seq(instructions: Iterable[Instruction], out: Path | str, *, vocabulary: str = DEFAULT_VOCABULARY,
-                   fmt: str = "jsonl") -> ExportReport:
+                   fmt: str = "jsonl", inputs: Iterable[Path | str] = (), allow_empty: bool = False) -> ExportReport:
+    """Write ``<split>.jsonl`` or ``<split>.tsv`` files; ``inputs`` and ``allow_empty`` go to the output guard."""
     if fmt not in FORMATS:
         raise InputError(f"unknown seq2seq file format {fmt!r}", fix=f"use one of {', '.join(FORMATS)}")
     report = ExportReport()
-    with export_folder(out, FORMAT) as tmp:
+    with export_folder(out, FORMAT, report, inputs=inputs, allow_empty=allow_empty) as tmp:
         handles: dict[str, object] = {}
         try:
             for ins in instructions:
@@ -69,7 +71,7 @@ def export_seq2seq(instructions: Iterable[Instruction], out: Path | str, *, voca
                 except ValueError as e:
                     report.skipped.append((ins.id, str(e)))
                     continue
-                key = split_key(ins.split)
+                key = split_stem(ins.split)
                 fh = handles.get(key)
                 if fh is None:
                     fh = handles[key] = open(tmp / f"{key}.{fmt}", "w", encoding="utf-8", newline="\n")

@@ -1,4 +1,8 @@
-"""``tage split`` on files: read a corpus (and a kept split), split it, write the canonical corpus and a report."""
+"""``tage split`` on files: read a corpus (and a kept split), split it, write the canonical corpus and a report.
+
+The corpus is read twice (once for the features, once to write it), so it may change in between; that is found
+while writing, before the swap, and the report goes into the same swap: a failure leaves the output as it was.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +11,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..atomic import atomic_write
-from ..corpus import iter_records, load_manifest_or_none, write_corpus
+from ..corpus import CORPUS_OUTPUT, iter_records, load_manifest_or_none, write_corpus
 from ..errors import InputError, TageError
 from ..model import Instruction
+from ..output_guard import check_output
 from .core import split_features
 from .features import DEFAULT_FAMILIES, GROUP_KEYS, LABEL_FAMILIES, FeatureBuilder
 from .targets import SplitSpec
@@ -54,8 +58,10 @@ def read_kept(path: Path, names: tuple[str, ...]) -> dict[str, str]:
 
 
 def split_corpus(corpus: Path, out: Path, options: SplitOptions) -> dict:
-    """Split ``corpus`` into ``out`` (written atomically); returns the report (also saved as split-report.json)."""
+    """Split ``corpus`` into ``out`` (written atomically, with split-report.json in the same swap); returns the
+    report. ``options.keep`` may be ``out`` itself: it is read whole before anything is written."""
     corpus, out = Path(corpus), Path(out)
+    check_output(out, CORPUS_OUTPUT, [corpus])  # before the work; the writer checks again before its swap
     names = options.spec.names
     for f in options.families:
         if f not in LABEL_FAMILIES:
@@ -89,10 +95,6 @@ def split_corpus(corpus: Path, out: Path, options: SplitOptions) -> dict:
     name = options.name or (manifest.name if manifest else corpus.stem)
     carried = {f: getattr(manifest, f) for f in ("description", "license", "citation", "homepage", "version")
                if manifest is not None and getattr(manifest, f)}
-    written = write_corpus(out, _with_splits(corpus, result.assignment, names), name=name, **carried)
-    if sum(f.instructions for f in written.files) != len(features):
-        raise TageError(f"{corpus} changed while it was being split", fix="run the split again")
-
     report = {
         "corpus": str(corpus),
         "output": str(out),
@@ -105,8 +107,9 @@ def split_corpus(corpus: Path, out: Path, options: SplitOptions) -> dict:
                  "found": kept_found, "missing_from_corpus": len(kept_split) - kept_found},
         **result.report,
     }
-    with atomic_write(out / REPORT_FILE) as fh:
-        fh.write(json.dumps(_portable(report), indent=2, ensure_ascii=False) + "\n")
+    write_corpus(out, _with_splits(corpus, result.assignment, names), name=name, inputs=[corpus],
+                 extra_files=lambda: {REPORT_FILE: json.dumps(_portable(report), indent=2, ensure_ascii=False) + "\n"},
+                 **carried)
     return report
 
 
@@ -117,10 +120,16 @@ def _portable(report: dict) -> dict:
 
 
 def _with_splits(corpus: Path, assignment: list[int], names: tuple[str, ...]) -> Iterator[Instruction]:
+    """The corpus read again, each instruction in its split; raises (inside the writer, so before the swap) when
+    the corpus now holds more or fewer instructions than when it was split."""
     it = iter(assignment)
     for rec in iter_records(corpus):
         j = next(it, None)
         if j is None:
-            raise TageError(f"{corpus} changed while it was being split", fix="run the split again")
+            break
         ins = rec.instruction
         yield ins if ins.split == names[j] else ins.model_copy(update={"split": names[j]})
+    else:
+        if next(it, None) is None:
+            return
+    raise TageError(f"{corpus} changed while it was being split", fix="run the split again")

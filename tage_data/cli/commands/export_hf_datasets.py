@@ -9,6 +9,7 @@ from ...extras import require
 from ..app import export_app
 from ..options import output_option
 from ._export_report import report_export
+from ._output import allow_empty_option
 
 
 HELP = ("A Hugging Face DatasetDict saved to disk, one Dataset per corpus split (load it with "
@@ -22,10 +23,11 @@ HELP = ("A Hugging Face DatasetDict saved to disk, one Dataset per corpus split 
 def export_hf_datasets(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
     output: Annotated[Path, output_option("Folder for the saved DatasetDict (replaced atomically).")],
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Save a DatasetDict (see HELP)."""
     require("hf", "tage export hf-datasets")  # before reading the corpus
     from ...corpus import iter_instructions
     from ...exports.hf_datasets import export_hf_datasets as run
 
-    report_export(run(iter_instructions(corpus), output), output, "")
+    report_export(run(iter_instructions(corpus), output, inputs=[corpus], allow_empty=allow_empty), output, "")

@@ -11,6 +11,7 @@ from ...inventory import DEFAULT_VOCABULARY
 from ..app import export_app
 from ..options import output_option, vocabulary_option
 from ._export_report import report_export
+from ._output import allow_empty_option
 
 
 #: the file formats of the library (typer checks the choice and lists it in --help)
@@ -27,10 +28,11 @@ def export_seq2seq(
     vocabulary: Annotated[str, vocabulary_option("Grounding layer for the argument labels in the target.")] = DEFAULT_VOCABULARY,
     format: Annotated[FileFormat, typer.Option("--format", "-f", help="jsonl ({id, source, target} per line) or tsv.")]
     = FileFormat.jsonl,
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Write seq2seq pairs; the help text is built from the library's DROPS so the two cannot disagree."""
     from ...corpus import iter_instructions
     from ...exports.seq2seq import export_seq2seq as run
 
-    report_export(run(iter_instructions(corpus), output, vocabulary=vocabulary, fmt=format.value), output,
-                  f".{format.value}")
+    report_export(run(iter_instructions(corpus), output, vocabulary=vocabulary, fmt=format.value, inputs=[corpus],
+                      allow_empty=allow_empty), output, f".{format.value}")

@@ -9,6 +9,7 @@ from ...extras import require
 from ..app import export_app
 from ..options import DEFAULT_VOCABULARY, output_option, vocabulary_option
 from ._export_report import report_export
+from ._output import allow_empty_option
 
 
 HELP = ("spaCy DocBin files, one <split>.spacy per split: the --vocabulary grounding layer as doc.ents; tasks, "
@@ -24,10 +25,12 @@ def export_spacy(
     corpus: Annotated[Path, typer.Argument(help="A canonical corpus folder or .jsonl file.")],
     output: Annotated[Path, output_option("Folder for <split>.spacy DocBin files (replaced atomically).")],
     vocabulary: Annotated[str, vocabulary_option("The grounding layer that becomes doc.ents.")] = DEFAULT_VOCABULARY,
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Write DocBin files (see HELP)."""
     require("nlp", "tage export spacy")  # before reading the corpus
     from ...corpus import iter_instructions
     from ...exports.docbin import export_docbin
 
-    report_export(export_docbin(iter_instructions(corpus), output, vocabulary=vocabulary), output, ".spacy")
+    report_export(export_docbin(iter_instructions(corpus), output, vocabulary=vocabulary, inputs=[corpus],
+                                allow_empty=allow_empty), output, ".spacy")

@@ -9,6 +9,7 @@ from ...extras import require
 from .. import msg
 from ..app import import_app
 from ..options import output_option, split_names
+from ._output import allow_empty_option
 
 
 @import_app.command("alfred")
@@ -25,6 +26,7 @@ def import_alfred(
                                                  "or identity (what `tage validate` calls the same input: case and "
                                                  "punctuation aside).")] = "space",
     fold: Annotated[bool, typer.Option(help="Fold identical sentences of a split into one instruction with a count.")] = True,
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Turn ALFRED's crowd sentences (every task_desc and high_descs entry) into unannotated instructions
     (status todo), tokenized with spaCy's English tokenizer; the raw sentence and where it came from are kept
@@ -35,7 +37,7 @@ def import_alfred(
 
     selection = Selection(splits=split_names(split), task_types=split_names(task_type),
                           fields=split_names(field) or frozenset(FIELDS), sample=sample, seed=seed)
-    r = import_corpus(AlfredConverter(path, selection, mode=normalise, fold=fold), output)
+    r = import_corpus(AlfredConverter(path, selection, mode=normalise, fold=fold), output, allow_empty=allow_empty)
     msg.good(f"wrote {r.written} instructions to {output} "
              f"({', '.join(f'{s} {n}' for s, n in sorted(r.by_split.items()))})")
     msg.info(f"read {r.trials} trials, {r.annotations} annotations, {r.sentences} sentences; "

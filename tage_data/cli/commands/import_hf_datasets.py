@@ -9,6 +9,7 @@ from ...extras import require
 from .. import msg
 from ..app import import_app
 from ..options import output_option
+from ._output import allow_empty_option
 
 
 @import_app.command("hf-datasets")
@@ -16,6 +17,7 @@ def import_hf_datasets(
     path: Annotated[Path, typer.Argument(help="A folder written by `tage export hf-datasets`.")],
     output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     name: Annotated[str, typer.Option(help="Corpus name for the manifest.")] = "hf-datasets-import",
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Read a DatasetDict written by `tage export hf-datasets` back into a canonical corpus (lossless).
     Needs the `hf` extra (Hugging Face datasets)."""
@@ -23,5 +25,5 @@ def import_hf_datasets(
     from ...converters.base import import_corpus
     from ...converters.hf_datasets import DatasetDictConverter
 
-    r = import_corpus(DatasetDictConverter(path, name=name), output)
+    r = import_corpus(DatasetDictConverter(path, name=name), output, allow_empty=allow_empty)
     msg.good(f"wrote {r.total} instructions to {output}")

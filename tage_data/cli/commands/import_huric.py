@@ -8,6 +8,7 @@ import typer
 from .. import msg
 from ..app import import_app
 from ..options import DEFAULT_VOCABULARY, output_option, vocabulary_option
+from ._output import allow_empty_option
 
 
 @import_app.command("huric")
@@ -32,6 +33,7 @@ def import_huric(
                                                        "repeat for several.")] = None,
     readme: Annotated[Path | None, typer.Option(help="HuRIC README to compare counts with (default: "
                                                 "FOLDER/README.md).")] = None,
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Convert HuRIC 2.1 into a tagE corpus. Broken or unsafe files are reported and skipped (exit 1);
     the rest converts. A report (huric-report.json) compares the result with HuRIC's README tables."""
@@ -43,7 +45,7 @@ def import_huric(
     options = HuricOptions(spans=spans, keep_unmapped=keep_unmapped, resolve_pronouns=resolve_pronouns,
                            vocabulary=None if vocabulary == "none" else vocabulary, type_map=type_map,
                            mapping=mapping, languages=tuple(language or ()))
-    r = import_corpus(HuricConverter(folder, options, readme), output)
+    r = import_corpus(HuricConverter(folder, options, readme), output, allow_empty=allow_empty)
     langs = ", ".join(f"{k} {v}" for k, v in sorted(r.examples.items()))
     msg.good(f"converted {r.converted} of {r.files} files ({langs}) into {output}")
     dropped = sum(r.frames_unmapped.values())

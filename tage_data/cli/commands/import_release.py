@@ -8,6 +8,7 @@ import typer
 from .. import msg
 from ..app import import_app
 from ..options import output_option
+from ._output import allow_empty_option
 
 
 @import_app.command("tage-release")
@@ -16,13 +17,14 @@ def import_tage_release(
     output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     name: Annotated[str, typer.Option(help="Corpus name for the manifest, ids and provenance (for other "
                                       "corpora in the release's CSV format).")] = "tage-release",
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Import the tagE release CSVs: repairs only what is unambiguous, logs each repair in repairs.jsonl,
     and keeps rows that need a person with status needs_review."""
     from ...converters.base import import_corpus
     from ...converters.release import REPAIR_LOG, ReleaseConverter
 
-    r = import_corpus(ReleaseConverter(folder, name=name), output)
+    r = import_corpus(ReleaseConverter(folder, name=name), output, allow_empty=allow_empty)
     splits = ", ".join(f"{s} {n}" for s, n in r.by_split.items())
     msg.good(f"imported {r.rows} instructions ({splits}) into {output}")
     msg.info(f"{r.repairs} repairs in {r.repaired_rows} rows; log: {output / REPAIR_LOG}")

@@ -9,6 +9,7 @@ from ...extras import require
 from .. import msg
 from ..app import import_app
 from ..options import output_option
+from ._output import allow_empty_option
 
 
 @import_app.command("spacy")
@@ -16,6 +17,7 @@ def import_spacy(
     path: Annotated[Path, typer.Argument(help="A folder written by `tage export spacy`, or one of its .spacy files.")],
     output: Annotated[Path, output_option("Corpus folder to write (replaced atomically).")],
     name: Annotated[str, typer.Option(help="Corpus name for the manifest.")] = "spacy-import",
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Read spaCy DocBin files written by `tage export spacy` back into a canonical corpus (lossless).
     Needs the `nlp` extra."""
@@ -23,5 +25,5 @@ def import_spacy(
     from ...converters.base import import_corpus
     from ...converters.docbin import DocBinConverter
 
-    r = import_corpus(DocBinConverter(path, name=name), output)
+    r = import_corpus(DocBinConverter(path, name=name), output, allow_empty=allow_empty)
     msg.good(f"wrote {r.total} instructions to {output}")
