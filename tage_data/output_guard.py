@@ -44,7 +44,8 @@ class OutputKind:
     held: Callable[[Path], int]  # instructions an earlier output holds; InputError when the folder is not one
 
 
-def _real(path: Path) -> Path:
+def real_path(path: Path | str) -> Path:
+    """The path with every link followed; unlike ``Path.resolve`` it never raises on a link loop."""
     return Path(os.path.realpath(path))
 
 
@@ -60,7 +61,7 @@ def check_output(target: Path | str, kind: OutputKind, inputs: Iterable[Path | s
     fix = "choose a new output folder (-o)"
     for inp in inputs:
         inp = Path(inp)
-        real_in, real_out = _real(inp), _real(target)
+        real_in, real_out = real_path(inp), real_path(target)
         if real_in == real_out or real_out in real_in.parents:
             what = "is the input" if real_in == real_out else f"holds the input {inp}"
             raise InputError(f"refusing to write: the output {what}, and replacing it would lose it",
@@ -104,9 +105,9 @@ def note_read(path: Path | str) -> None:
 
 
 def _check_reads(reads: _Reads, target: Path) -> None:
-    real_out = _real(target)
+    real_out = real_path(target)
     for f in reads.files:
-        real = _real(f)
+        real = real_path(f)
         if real == real_out or real_out in real.parents:
             raise InputError(f"refusing to replace the output: it holds {f}, which this command read to build it",
                              file=str(target), fix="choose a new output folder (-o) outside the input; inputs are "

@@ -365,18 +365,18 @@ def reground(instructions: Iterable[Instruction], vocabulary: str | Vocabulary,
         yield new
 
 
-def ground_corpus(corpus, vocabulary: str, out, keep_existing: bool = False) -> GroundReport:
-    """Read a corpus, rebuild its ``vocabulary`` layer, write it to ``out`` with ``grounding-report.jsonl``."""
+def ground_corpus(corpus, vocabulary: str, out, keep_existing: bool = False, *,
+                  allow_empty: bool = False) -> GroundReport:
+    """Read a corpus, rebuild its ``vocabulary`` layer, write it to ``out`` with ``grounding-report.jsonl`` (in
+    the same swap). The output guard refuses an ``out`` that is or holds ``corpus``, before any work."""
     import json
 
-    from .atomic import atomic_write
-    from .corpus import iter_instructions, load_manifest_or_none, write_corpus
+    from .corpus import CORPUS_OUTPUT, iter_instructions, load_manifest_or_none, write_corpus
+    from .output_guard import check_output
 
     corpus, out = Path(corpus), Path(out)
     vocab = load_vocabulary(vocabulary)
-    if out.resolve() == corpus.resolve():
-        raise InputError("the output is the input corpus", file=str(out),
-                         fix="write to a new folder (-o); the input is only read")
+    check_output(out, CORPUS_OUTPUT, [corpus])  # before the work: write_corpus checks again
     manifest = load_manifest_or_none(corpus)
     fields = {}
     if manifest is not None:
@@ -385,9 +385,11 @@ def ground_corpus(corpus, vocabulary: str, out, keep_existing: bool = False) -> 
     name = manifest.name if manifest is not None else corpus.stem
     report = GroundReport(vocab.key)
     report.installed = is_installed(vocab)
-    write_corpus(out, reground(iter_instructions(corpus), vocab, report, keep_existing), name=name, **fields)
-    with atomic_write(out / "grounding-report.jsonl") as f:
-        f.write(json.dumps({"summary": report.summary()}, ensure_ascii=False) + "\n")
-        for r in report.reviews:
-            f.write(json.dumps(r.as_dict(), ensure_ascii=False) + "\n")
+
+    def report_file() -> dict[str, str]:  # asked for once every instruction is written: the report is complete
+        lines = [{"summary": report.summary()}, *(r.as_dict() for r in report.reviews)]
+        return {"grounding-report.jsonl": "".join(json.dumps(x, ensure_ascii=False) + "\n" for x in lines)}
+
+    write_corpus(out, reground(iter_instructions(corpus), vocab, report, keep_existing), name=name,
+                 inputs=[corpus], allow_empty=allow_empty, extra_files=report_file, **fields)
     return report

@@ -353,7 +353,7 @@ def test_merge_majority_and_prefer(pair, tmp_path):
         merge_corpora(pair, tmp_path / "x", "prefer=zed")
     with pytest.raises(TageError, match="unknown --strategy"):
         merge_corpora(pair, tmp_path / "x", "best")
-    with pytest.raises(TageError, match="one of the inputs"):
+    with pytest.raises(TageError, match="is the input"):
         merge_corpora([tmp_path / "maj", pair[0]], tmp_path / "maj")
 
 

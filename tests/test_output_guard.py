@@ -199,23 +199,6 @@ COMMANDS = [
 ]
 CORPUS_READERS = [c for c in COMMANDS if c.source == "corpus"]
 
-# Cases that need a change in a file that part B of issue 12 does not own (each is in its report). Strict: the
-# day the change lands, the case passes and says so.
-_GROUND = "regrounding.ground_corpus compares out.resolve() with corpus.resolve() (RuntimeError on a link loop): " \
-          "pass inputs=[corpus] to write_corpus and drop that check"
-_MERGE = "agreement/merge.py compares output.resolve() with each input, and agreement/corpora.py names a corpus " \
-         "by p.resolve().name (RuntimeError on a link loop); merge does not name its inputs to write_corpus: pass " \
-         "inputs=paths, drop that check, and use os.path.realpath for the name"
-ELSEWHERE = {("ground", "output is a symlink loop"): _GROUND, ("ground", "input is a symlink loop"): _GROUND,
-             ("merge", "output is a symlink loop"): _MERGE, ("merge", "input is a symlink loop"): _MERGE,
-             ("merge", "output holds the input"): _MERGE}
-
-
-def needs_change_elsewhere(request, command: Command, fault: str) -> None:
-    if (command.name, fault) in ELSEWHERE:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=ELSEWHERE[command.name, fault]))
-
-
 @dataclass
 class Case:
     """A command that has written a good output once: ``inp`` is its input, ``out`` its output."""
@@ -278,8 +261,7 @@ OUTPUT_FAULTS = ["read-only parent", "output is a file", "output is a symlink lo
 
 @pytest.mark.parametrize("fault", OUTPUT_FAULTS)
 @pytest.mark.parametrize("command", COMMANDS, ids=str)
-def test_output_faults(command, fault, sources, tmp_path, tage, request):
-    needs_change_elsewhere(request, command, fault)
+def test_output_faults(command, fault, sources, tmp_path, tage):
     case = prepared(command, sources, tmp_path, tage)
     if fault == "read-only parent":
         case.out.parent.chmod(0o555)
@@ -379,8 +361,7 @@ INPUT_FAULTS = ["input is a symlink loop", "input is /dev/zero", "input is empty
 
 @pytest.mark.parametrize("fault", INPUT_FAULTS)
 @pytest.mark.parametrize("command", COMMANDS, ids=str)
-def test_input_faults(command, fault, sources, tmp_path, tage, request):
-    needs_change_elsewhere(request, command, fault)
+def test_input_faults(command, fault, sources, tmp_path, tage):
     case = prepared(command, sources, tmp_path, tage)
     if fault == "input is a symlink loop":
         _loop(command.input_path(case.inp))

@@ -36,6 +36,7 @@ from ..atomic import atomic_directory
 from ..corpus import MANIFEST, load_manifest_or_none, write_corpus
 from ..errors import InputError, TageError
 from ..model import Instruction
+from ..output_guard import real_path
 from .corpora import ASSIGNMENT_FILE, check_name, index_corpus
 
 FORMAT = "tage-assignment/1"
@@ -67,7 +68,7 @@ def _check_output(output: Path, keep: Path | None) -> None:
     if not output.is_dir() or not any(output.iterdir()):
         return
     if (output / ASSIGNMENT_FILE).is_file():
-        if keep is None or keep.resolve() != output.resolve():
+        if keep is None or real_path(keep) != real_path(output):
             raise TageError(f"{output} already holds an assignment", fix=f"pass --keep {output} to extend it, or choose "
                             "a new folder")
         return
@@ -171,7 +172,7 @@ def assign_queue(queue: Path | str, annotators: Sequence[str], output: Path | st
                "shared": shared_total, "kept": len(previous["assigned"]), "missing_from_queue": missing_from_queue,
                "annotators": []}
     carry = [p for p in sorted(output.iterdir()) if p.name not in {*names, ASSIGNMENT_FILE} and not p.name.startswith(".")] \
-        if keep is not None and output.is_dir() and keep.resolve() == output.resolve() else []
+        if keep is not None and output.is_dir() and real_path(keep) == real_path(output) else []
     with atomic_directory(output) as tmp, tempfile.TemporaryDirectory() as staging:
         for n in names:
             ids = [ins.id for ins in given[n]]

@@ -11,6 +11,7 @@ from typing import TypeVar
 from ..corpus import Record, iter_records
 from ..errors import InputError, TageError
 from ..model import Instruction, Status
+from ..output_guard import real_path
 
 ASSIGNMENT_FILE = "assignment.json"  # written by `tage assign` into every queue (and carried by the annotator)
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
@@ -49,7 +50,7 @@ def corpus_names(paths: Sequence[Path], names: Sequence[str] = ()) -> list[str]:
         return [check_name(n, "corpus name") for n in names]
     out: list[str] = []
     for p in paths:
-        base = assigned_annotator(p) or (p.stem if p.is_file() else p.resolve().name) or "corpus"
+        base = assigned_annotator(p) or (p.stem if p.is_file() else real_path(p).name) or "corpus"
         name, k = base, 2
         while name in out:
             name, k = f"{base}-{k}", k + 1

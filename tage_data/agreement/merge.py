@@ -42,11 +42,12 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 
-from ..corpus import load_manifest_or_none, write_corpus
+from ..corpus import CORPUS_OUTPUT, load_manifest_or_none, write_corpus
 from ..errors import TageError
 from ..grounding import chunks, tags_from_chunks
 from ..inventory import DEFAULT_VOCABULARY, find_vocabulary
 from ..model import GroundingLayer, Instruction, Provenance, Status, Task
+from ..output_guard import check_output
 from .corpora import corpus_names, index_corpus, is_annotated
 from .elements import TIERS, Item, tier_items
 
@@ -228,8 +229,7 @@ def merge_corpora(paths: Sequence[Path | str], output: Path | str, strategy: str
     paths, output = [Path(p) for p in paths], Path(output)
     if len(paths) < 2:
         raise TageError("merging needs at least two corpora", fix="tage merge ana/ ben/ -o merged")
-    if any(output.resolve() == p.resolve() for p in paths):
-        raise TageError(f"the output {output} is one of the inputs", fix="write the merged corpus to a new folder")
+    check_output(output, CORPUS_OUTPUT, paths)  # not one of the inputs, nor holding one: before any work
     names = corpus_names(paths, names)
     parsed = parse_strategy(strategy, names)
     corpora = [index_corpus(p, lambda rec: rec.instruction) for p in paths]
@@ -249,7 +249,7 @@ def merge_corpora(paths: Sequence[Path | str], output: Path | str, strategy: str
         report = Path(tmp) / REPORT_FILE
         report.write_text(json.dumps({"format": FORMAT, "corpora": [{"name": n, "path": str(p)} for n, p in zip(names, paths)],
                                       **summary.as_dict()}, indent=2) + "\n", encoding="utf-8")
-        write_corpus(output, out, name=name or output.name, extra_files=[report],
+        write_corpus(output, out, name=name or output.name, extra_files=[report], inputs=paths,
                      description=f"merged from {', '.join(names)} (strategy {parsed}); see {REPORT_FILE}")
     return summary
 

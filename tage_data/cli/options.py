@@ -20,6 +20,12 @@ def output_option(help: str = "Output folder (replaced atomically).") -> typer.m
     return typer.Option("-o", "--output", help=help)
 
 
+def allow_empty_option() -> typer.models.OptionInfo:
+    """``--allow-empty``: replace an earlier output that holds instructions with one that holds none."""
+    return typer.Option("--allow-empty", help="Replace an earlier output that holds instructions even when the new "
+                                              "one holds none (refused otherwise; see docs/safe-io.md).")
+
+
 def split_names(values: list[str] | None) -> frozenset[str]:
     """Repeated options and comma-separated lists both work: ``--split train,dev --split test``."""
     return frozenset(comma_list(values))
@@ -33,4 +39,4 @@ class Precision(str, Enum):
     bfloat16 = "bfloat16"
 
 
-__all__ = ["DEFAULT_VOCABULARY", "Precision", "output_option", "split_names", "vocabulary_option"]
+__all__ = ["DEFAULT_VOCABULARY", "allow_empty_option", "Precision", "output_option", "split_names", "vocabulary_option"]

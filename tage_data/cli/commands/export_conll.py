@@ -8,9 +8,8 @@ import typer
 from ...exports.conll import DROPS
 from ...inventory import DEFAULT_VOCABULARY
 from ..app import export_app
-from ..options import output_option, vocabulary_option
+from ..options import allow_empty_option, output_option, vocabulary_option
 from ._export_report import report_export
-from ._output import allow_empty_option
 
 
 HELP = ("CoNLL-style BIO for one grounding layer: a 'token<TAB>tag' line per token, '# id = ' and '# text = ' "

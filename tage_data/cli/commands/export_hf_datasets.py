@@ -7,9 +7,8 @@ import typer
 
 from ...extras import require
 from ..app import export_app
-from ..options import output_option
+from ..options import allow_empty_option, output_option
 from ._export_report import report_export
-from ._output import allow_empty_option
 
 
 HELP = ("A Hugging Face DatasetDict saved to disk, one Dataset per corpus split (load it with "

@@ -6,9 +6,8 @@ from typing import Annotated
 import typer
 
 from ..app import export_app
-from ..options import DEFAULT_VOCABULARY, output_option, vocabulary_option
+from ..options import DEFAULT_VOCABULARY, allow_empty_option, output_option, vocabulary_option
 from ._export_report import report_export
-from ._output import allow_empty_option
 
 
 @export_app.command("tage-release")

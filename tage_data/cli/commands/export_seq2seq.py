@@ -9,9 +9,8 @@ import typer
 from ...exports.seq2seq import DROPS, FORMATS
 from ...inventory import DEFAULT_VOCABULARY
 from ..app import export_app
-from ..options import output_option, vocabulary_option
+from ..options import allow_empty_option, output_option, vocabulary_option
 from ._export_report import report_export
-from ._output import allow_empty_option
 
 
 #: the file formats of the library (typer checks the choice and lists it in --help)

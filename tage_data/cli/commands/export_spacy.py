@@ -7,9 +7,8 @@ import typer
 
 from ...extras import require
 from ..app import export_app
-from ..options import DEFAULT_VOCABULARY, output_option, vocabulary_option
+from ..options import DEFAULT_VOCABULARY, allow_empty_option, output_option, vocabulary_option
 from ._export_report import report_export
-from ._output import allow_empty_option
 
 
 HELP = ("spaCy DocBin files, one <split>.spacy per split: the --vocabulary grounding layer as doc.ents; tasks, "

@@ -7,7 +7,7 @@ import typer
 
 from .. import msg
 from ..app import app
-from ..options import output_option, vocabulary_option
+from ..options import allow_empty_option, output_option, vocabulary_option
 
 
 @app.command()
@@ -20,13 +20,14 @@ def ground(
     keep_existing: Annotated[bool, typer.Option("--keep-existing", help="Keep the labels an existing layer of "
                                                 "this vocabulary already gives (e.g. an annotator's fixes).")] = False,
     show: Annotated[int, typer.Option(help="How many instructions needing review to list.")] = 10,
+    allow_empty: Annotated[bool, allow_empty_option()] = False,
 ) -> None:
     """Build the grounding layer for a new detector vocabulary from each argument's old grounding (through
     maps_from) and its words (lemmatised, against the lexicon). The task layer and old layers are kept;
     instructions with an ungrounded or ambiguous argument are marked needs_review and listed in the report."""
     from ...regrounding import ground_corpus
 
-    r = ground_corpus(corpus, vocabulary, output, keep_existing=keep_existing)
+    r = ground_corpus(corpus, vocabulary, output, keep_existing=keep_existing, allow_empty=allow_empty)
     pct = (100 * r.grounded / r.arguments) if r.arguments else 0.0
     msg.good(f"grounded {r.grounded} of {r.arguments} arguments ({pct:.1f} %) in {r.instructions} instructions "
              f"against {r.vocabulary} into {output}")

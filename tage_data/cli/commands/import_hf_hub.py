@@ -7,8 +7,7 @@ import typer
 
 from .. import msg
 from ..app import import_app
-from ..options import output_option
-from ._output import allow_empty_option
+from ..options import allow_empty_option, output_option
 
 
 @import_app.command("hf-hub")
