@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pydantic import ValidationError
 
-from .corpus import MANIFEST, CorpusFile, Manifest, _first_error, sha256_file
+from .corpus import MANIFEST, CorpusFile, Manifest, _first_error, member_problem, sha256_file
 from .findings import Finding
 from .jsonfile import BOM, line_of, load_json
 from .model import Instruction
@@ -91,10 +91,10 @@ def check_manifest(folder: Path) -> ManifestCheck:
     for i, entry in enumerate(entries, 1):
         name = entry.get("path") if isinstance(entry, dict) else None
         line = line_of(text, name) if isinstance(name, str) else None
-        problem = name_problem(name) if isinstance(name, str) else None
-        if problem is not None:
-            finding(line, "TG709", f"file entry {i} {name!r} cannot be a file name of this folder: {problem}; it is "
-                    "not read", f"list the corpus's own files by plain names: {RULE}", name[:80])
+        problem = member_problem(out.folder, name) if isinstance(name, str) else None
+        if problem is not None:  # the readers' own rule (corpus.member_problem), so the two never disagree
+            finding(line, "TG709", f"file entry {i} {name!r} cannot be a file of this folder: {problem}; it is "
+                    "not read", f"list the corpus's own files by relative paths of plain names: {RULE}", name[:80])
             continue
         split = entry.get("split") if isinstance(entry, dict) else None
         if isinstance(split, str) and name_problem(split) is not None:
@@ -112,9 +112,6 @@ def check_manifest(folder: Path) -> ManifestCheck:
         path = out.folder / member.path
         if not os.path.lexists(path):
             finding(line, "TG705", f"listed file {member.path} is missing")
-        elif not _inside(path, out.folder):
-            finding(line, "TG709", f"{member.path} is a link to {os.path.realpath(path)}, outside the corpus folder; "
-                    "it is not read", "replace the link by the file itself")
         elif not path.is_file():
             finding(line, "TG705", f"listed file {member.path} is not a regular file")
         else:

@@ -82,7 +82,7 @@ def test_a_save_rewrites_only_the_shard_an_edit_is_in(tmp_path):
     assert len(got) == 12_006 and got[3].tasks[0].type == "Placing" and got[12_000].tasks[0].type == "Placing"
     from tage_data.validator import validate_paths
 
-    assert not [f for f in validate_paths([corpus]) if f.code == "TG705"]
+    assert not [f for f in validate_paths([corpus]) if f.code in ("TG705", "TG709")]  # shards are members
 
 
 def test_undoing_every_edit_of_a_file_leaves_it_alone(tmp_path):
