@@ -32,7 +32,6 @@ from tage_data.model import Instruction, Status
 
 _STATUS = re.compile(rb'"status"\s*:\s*"(todo|in_progress|done|needs_review)"')
 _STATUSES = {s.value.encode(): s for s in Status}
-_PYDANTIC_POSITION = re.compile(r" at line \d+ column (\d+)")
 _ORDER = list(Status)
 
 
@@ -305,12 +304,7 @@ class CorpusStore:
         ins = self._cache.get(i)
         if ins is None:
             lf, j = self._locate(i)
-            try:
-                ins = parse_line(lf.data[lf.starts[j]:lf.ends[j]], lf.path, lf.linenos[j])
-            except InputError as e:
-                # pydantic counts lines inside the one line it was given; say the column of the file's line
-                e.message = _PYDANTIC_POSITION.sub(r" at column \1", e.message)
-                raise
+            ins = parse_line(lf.data[lf.starts[j]:lf.ends[j]], lf.path, lf.linenos[j])
             if len(self._cache) > 4096:
                 self._cache.clear()
             self._cache[i] = ins

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,8 @@ from . import __version__
 from .atomic import atomic_write, recover_directory
 from .errors import InputError
 from .input_files import MAX_LINE_BYTES, check_path, line_too_long, regular_file
-from .model import Instruction
+from .jsonfile import strip_bom
+from .model import Instruction, reject_repeated_keys
 from .names import RULE, name_problem
 from .output_guard import OutputKind, guarded_output, note_read
 from .splitfiles import SplitWriter, split_stem
@@ -134,12 +136,21 @@ def _first_error(e: ValidationError) -> str:
     return f"{loc}: {err['msg']}" if loc else err["msg"]
 
 
+_LINE_IN_RECORD = re.compile(r" at line \d+ column")
+
+
 def parse_line(line: str | bytes, file: Path | str, lineno: int) -> Instruction:
+    """One canonical record; an invalid one (types, a key repeated in an object, ...) is an :class:`InputError`
+    naming the file and line."""
+    line = line.rstrip()  # with its newline, pydantic would place a syntax error at "line 2 column 0"
     try:
-        return Instruction.model_validate_json(line)
+        ins = Instruction.model_validate_json(line)
     except ValidationError as e:
-        raise InputError(f"not a valid instruction: {_first_error(e)}", file=str(file), line=lineno,
+        what = _LINE_IN_RECORD.sub(" at column", _first_error(e))  # the record is one line: its column is the file's
+        raise InputError(f"not a valid instruction: {what}", file=str(file), line=lineno,
                          fix="see the format specification in README.md, or run `tage validate` for every problem") from None
+    reject_repeated_keys(line, ins, file=str(file), line=lineno)
+    return ins
 
 
 def iter_lines(file: Path, limit: int = MAX_LINE_BYTES) -> Iterator[tuple[int, bytes]]:
@@ -162,6 +173,8 @@ def iter_lines(file: Path, limit: int = MAX_LINE_BYTES) -> Iterator[tuple[int, b
             lineno += 1
             if len(line) > limit and not line.endswith(b"\n"):  # readline stops at limit + 1 bytes
                 raise line_too_long(file, lineno, limit)
+            if lineno == 1:
+                line = strip_bom(line)  # RFC 8259 lets a reader ignore it; the validator still reports it (TG706)
             if line.strip():
                 yield lineno, line
 

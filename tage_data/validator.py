@@ -21,9 +21,9 @@ from .errors import InputError
 from .findings import Finding
 from .inventory import (DEFAULT_VOCABULARY, Vocabulary, find_vocabulary, load_inventory, load_vocabulary,
                         load_vocabulary_file)
-from .jsonfile import BOM, duplicate_key, loads_unique, strip_bom
+from .jsonfile import BOM, loads_unique
 from .manifest_checks import Member, check_manifest, edited_finding
-from .model import Instruction, Status, may_repeat_a_key
+from .model import Instruction, Status
 from .converters.release import analyse_row
 from .names import RULE, name_problem
 from .text import identity_key
@@ -254,10 +254,6 @@ def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossCh
         yield Finding(str(file), 1, "TG706", "file starts with a UTF-8 byte-order mark (ignored)",
                       fix="save the file as UTF-8 without BOM")
     for lineno, line in iter_lines(file):
-        if lineno == 1:
-            line = strip_bom(line)
-            if not line.strip():
-                continue
         summary.instructions += 1
         records[0] += 1
         try:
@@ -265,13 +261,6 @@ def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossCh
         except InputError as e:
             yield _unreadable(file, lineno, line, e)
             continue
-        if may_repeat_a_key(line, ins):
-            key = duplicate_key(line)
-            if key is not None:
-                yield Finding(str(file), lineno, "TG704", f"key {key!r} occurs twice in one JSON object",
-                              text=line[:80].decode("utf-8", "replace"), id=ins.id,
-                              fix=f"keep one {key!r}: readers would silently take the last value")
-                continue
         found = check_instruction(ins, inv, vocab_loader)
         if options.unusual_arguments:
             found += unusual_argument_findings(ins, inv)

@@ -267,7 +267,8 @@ def test_corrupt_line_message_says_the_column_of_the_file_line(tmp_path):
     state = AnnotatorState.open(corpus, annotator="x")
     with pytest.raises(InputError) as e:
         state.store.get(7)
-    assert e.value.line == 8 and "column 30" in e.value.message and "line 2" not in e.value.message
+    cut = len(lines[7].rstrip())  # the record ends there: pydantic reads to its end
+    assert e.value.line == 8 and f"column {cut}" in e.value.message and " at line" not in e.value.message
     state.close()
 
 
