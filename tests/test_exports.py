@@ -7,10 +7,10 @@ from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
-from strategies import instructions
+from strategies import CORPORA, SETTINGS, by_split, instructions
 from tage_data.corpus import read_instructions, write_corpus
 from tage_data.errors import InputError, TageError
 from tage_data.exports.conll import export_conll, read_conll
@@ -19,66 +19,6 @@ from tage_data.exports.docbin import decode_docbin, encode_docbins, english_voca
 from tage_data.exports.seq2seq import export_seq2seq, read_seq2seq_export
 from tage_data.model import Argument, GroundingLayer, Instruction, Modifier, Provenance, Span, Status, Task
 from tage_data.exports.release import instruction_to_seq2seq
-
-SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                             HealthCheck.too_slow])
-
-# --- instructions with every field filled in some way ------------------------------------------------------
-
-JSON_SCALAR = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.text(max_size=8),
-                        st.floats(allow_nan=False, allow_infinity=False))
-JSON = st.recursive(JSON_SCALAR, lambda inner: st.one_of(st.lists(inner, max_size=3),
-                                                         st.dictionaries(st.text(max_size=5), inner, max_size=3)),
-                    max_leaves=8)
-ODD_WORDS = st.text(st.characters(blacklist_categories=("Cs", "Zs", "Zl", "Zp", "Cc")), min_size=1, max_size=6)
-
-
-@st.composite
-def layers(draw, n: int):
-    """Grounding layers in other vocabularies too, and now and then one that is not well-formed BIO."""
-    out = []
-    for name in draw(st.lists(st.sampled_from(["coco@1", "alfred-objects@2", "tage-release@1"]), max_size=2)):
-        tag = st.one_of(st.just("O"), st.sampled_from(["B-", "I-"]).flatmap(
-            lambda h: st.sampled_from(["cup", "table", "sink"]).map(lambda c: h + c)))
-        out.append(GroundingLayer(vocabulary=name, tags=tuple(draw(st.lists(tag, min_size=n, max_size=n)))))
-    return out
-
-
-@st.composite
-def full_instructions(draw):
-    base = draw(instructions(with_grounding=draw(st.booleans())))
-    tokens = base.tokens
-    if draw(st.booleans()):
-        tokens = tuple(draw(st.lists(ODD_WORDS, min_size=len(tokens), max_size=len(tokens))))
-    n = len(tokens)
-    text = " ".join(tokens) if draw(st.booleans()) else draw(st.text(max_size=20))
-    provenance = draw(st.one_of(st.none(), st.builds(
-        Provenance, corpus=st.text(min_size=1, max_size=6), original_id=st.one_of(st.none(), st.text(max_size=6)),
-        file=st.one_of(st.none(), st.text(max_size=6)), row=st.one_of(st.none(), st.integers(0, 10**6)),
-        extra=st.dictionaries(st.text(max_size=6), JSON, max_size=4))))
-    updated = draw(st.one_of(st.none(), st.datetimes(min_value=datetime(2000, 1, 1), max_value=datetime(2100, 1, 1),
-                                                     timezones=st.sampled_from([None, timezone.utc,
-                                                                                timezone(timedelta(hours=5, minutes=30))]))))
-    return base.model_copy(update={
-        "id": draw(st.one_of(st.just(base.id), st.text(min_size=1, max_size=8))),
-        "tokens": tokens, "text": text, "grounding": (*base.grounding, *draw(layers(n))),
-        "split": draw(st.sampled_from([None, "train", "valid_seen", "test"])), "provenance": provenance,
-        "annotator": draw(st.one_of(st.none(), st.text(max_size=6))), "updated_at": updated,
-        "tasks": base.tasks if draw(st.integers(0, 4)) else (),
-    })
-
-
-CORPORA = st.lists(full_instructions(), max_size=6).map(
-    lambda xs: [x.model_copy(update={"id": f"{x.id}-{i}"}) for i, x in enumerate(xs)])  # unique ids
-
-
-def by_split(xs):
-    """Exports write one file per split, so order is kept within a split only."""
-    out = {}
-    for x in xs:
-        out.setdefault(x.split, []).append(x)
-    return out
-
 
 # Two instructions with every field in use, for the tests through real files (the property tests run in memory).
 FULL = [

@@ -11,7 +11,7 @@ from hypothesis import given
 pytest.importorskip("pyarrow")
 
 from conftest import HOUSEHOLD
-from test_exports import CORPORA, SETTINGS, by_split
+from strategies import CORPORA, SETTINGS, by_split
 from tage_data.corpus import (Manifest, dump_instruction, read_instructions, read_manifest, sha256_file,
                               write_corpus)
 from tage_data.errors import InputError
