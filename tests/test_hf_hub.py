@@ -229,15 +229,23 @@ def test_import_names_a_changed_or_missing_file(tage, tmp_path):
     assert not (tmp_path / "back").exists()
 
 
-@pytest.mark.parametrize("hidden,extra", [("pyarrow", "hub"), ("datasets", "hf")])
-def test_a_missing_extra_is_named_before_anything_is_read(tage, tmp_path, monkeypatch, household_hub, hidden, extra):
-    monkeypatch.setitem(sys.modules, hidden, None)  # what an absent package looks like to import
-    r = tage("export", "hf-hub", HOUSEHOLD, "-o", tmp_path / "out")
-    assert r.code == 2 and f"`{extra}` extra" in r.err and "Traceback" not in r.err
-    assert f"pip install 'tage[{extra}]'" in r.err
-    assert not (tmp_path / "out").exists()
-    r = tage("import", "hf-hub", household_hub, "-o", tmp_path / "out")
-    if hidden == "pyarrow":
-        assert r.code == 2 and "pip install 'tage[hub]'" in r.err and not (tmp_path / "out").exists()
-    else:  # reading needs pyarrow only
-        assert r.code == 0 and len(read_instructions(tmp_path / "out")) == 225
+def test_a_missing_hub_extra_is_named_before_anything_is_read(tage, tmp_path, monkeypatch, household_hub):
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # what an absent package looks like to import
+    for args in (("export", "hf-hub", HOUSEHOLD), ("import", "hf-hub", household_hub)):
+        r = tage(*args, "-o", tmp_path / "out")
+        assert r.code == 2 and "`hub` extra" in r.err and "Traceback" not in r.err
+        assert "pip install 'tage[hub]'" in r.err and not (tmp_path / "out").exists()
+
+
+def test_the_hub_needs_pyarrow_only(tage, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "datasets", None)
+    assert tage("export", "hf-hub", HOUSEHOLD, "-o", tmp_path / "hub").code == 0
+    assert tage("import", "hf-hub", tmp_path / "hub", "-o", tmp_path / "out").code == 0
+    assert len(read_instructions(tmp_path / "out")) == 225
+
+
+def test_one_column_layout_for_datasets_and_parquet():
+    datasets = pytest.importorskip("datasets")
+    from tage_data.exports.hf_datasets import arrow_schema, features
+
+    assert features(datasets).arrow_schema.remove_metadata() == arrow_schema()

@@ -37,7 +37,24 @@ def require_datasets(what: str = "a Hugging Face DatasetDict"):
     return datasets
 
 
+def arrow_schema():
+    """The columns as a pyarrow schema, for writers that need pyarrow only (``tage export hf-hub``: the ``hub``
+    extra). It is :func:`features` in Arrow's types; tests/test_hf_hub.py checks that the two agree."""
+    pa = import_module("pyarrow", "hub", "the Arrow column types")
+    span = [("start", pa.int32()), ("end", pa.int32()), ("type", pa.string())]
+    argument = pa.struct([*span, ("modifiers", pa.list_(pa.struct(span)))])
+    task = pa.struct([*span, ("arguments", pa.list_(argument))])
+    string = pa.string()
+    return pa.schema([
+        ("id", string), ("text", string), ("tokens", pa.list_(string)), ("tasks", pa.list_(task)),
+        ("grounding", pa.list_(pa.struct([("vocabulary", string), ("tags", pa.list_(string))]))),
+        ("split", string), ("status", string), ("provenance", string), ("annotator", string),
+        ("updated_at", string), ("notes", pa.list_(string)),
+    ])
+
+
 def features(datasets):
+    """The columns as ``datasets.Features`` (the ``hf`` extra)."""
     Value = datasets.Value
     List = getattr(datasets, "List", None) or (lambda f: [f])  # datasets < 4 spells a list of structs [f]
     span = {"start": Value("int32"), "end": Value("int32"), "type": Value("string")}

@@ -8,7 +8,7 @@ Layout of the output folder::
     croissant.json         Croissant 1.0 JSON-LD: one FileObject per Parquet file with its sha256, one RecordSet
                            per split describing every column
     data/<split>.parquet   one row per instruction, in the column layout of the ``hf-datasets`` export
-                           (:func:`hf_datasets.row_of`, typed by :func:`hf_datasets.features`), so the two
+                           (:func:`hf_datasets.row_of`, typed by :func:`hf_datasets.arrow_schema`), so the two
                            exports can never drift apart
     export.json            the tage export note, with each file's sha256 and the corpus metadata, so that
                            :func:`read_hf_hub` (``tage import hf-hub``) gives back the corpus losslessly
@@ -35,7 +35,7 @@ from ..findings import CODES
 from ..model import Instruction
 from ..validator import ValidationSummary, validate_paths
 from .common import INFO, ExportReport, check_replaceable, export_folder, read_info, write_info
-from .hf_datasets import dataset_split_name, features, instruction_of, row_of
+from .hf_datasets import arrow_schema, dataset_split_name, instruction_of, row_of
 
 FORMAT = "hf-hub"
 DROPS = "nothing: every field of every instruction is kept (the hf-datasets column layout)"
@@ -82,13 +82,6 @@ def require_hub(what: str = "tage export hf-hub"):
     """pyarrow and its Parquet module, or a clear message naming the ``hub`` extra."""
     require("hub", what)
     return import_module("pyarrow", "hub", what), import_module("pyarrow.parquet", "hub", what)
-
-
-def arrow_schema():
-    """The Parquet schema: the hf-datasets column layout. It is defined there with ``datasets`` types, so the
-    export needs the ``hf`` extra too until that module offers a pyarrow-only schema."""
-    require("hf", "tage export hf-hub (its column types)")
-    return features(import_module("datasets", "hf")).arrow_schema
 
 
 # --- what the datasheet says ----------------------------------------------------------------------------------
