@@ -491,3 +491,15 @@ def test_unknown_encoding_is_reported_not_raised():
     with pytest.raises(HuricFileError) as e:
         parse_xml(data, "enc.hrc")
     assert e.value.line == 1 and "decode" in e.value.message
+
+
+@pytest.mark.parametrize("digit", ["٣", "３", "३", "99999999999999999999"])
+def test_token_ids_must_be_ascii_whole_numbers(tmp_path, digit):
+    """int() reads Arabic-Indic and full-width digits: a HuRIC id must be plain ASCII, and small."""
+    text = (FIXTURES / "en/Mini/101.hrc").read_text().replace('<token id="12"/>', f'<token id="{digit}"/>', 1)
+    assert digit in text
+    (tmp_path / "x.hrc").write_text(text)
+    with pytest.raises(HuricFileError) as e:
+        read_hrc(tmp_path / "x.hrc")
+    assert "ASCII digits" in e.value.message and e.value.line == text.splitlines().index(
+        next(ln for ln in text.splitlines() if f'id="{digit}"' in ln)) + 1

@@ -18,6 +18,8 @@ a file past :data:`MAX_HRC_BYTES` is refused before it is read, as a problem of 
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import Element, ParseError, TreeBuilder
@@ -73,6 +75,9 @@ class HuricExample:
     groundings: tuple[tuple[int, str], ...]  # (HuRIC token id, atom)
     has_dependencies: bool = False
     warnings: list[str] = field(default_factory=list)
+
+
+_ASCII_WHOLE = re.compile(r"-?[0-9]{1,9}")  # HuRIC's ids are small: 9 digits bound the int
 
 
 class HuricFileError(InputError):
@@ -146,10 +151,9 @@ class _Reader:
             if required:
                 self.fail(f"<{el.tag}> has no {name!r} attribute", el)
             return None
-        try:
-            return int(value)
-        except ValueError:
-            self.fail(f"<{el.tag}> attribute {name}={value!r} is not a whole number", el)
+        if not _ASCII_WHOLE.fullmatch(value.strip()):  # int() would also take '٣' or '３'
+            self.fail(f"<{el.tag}> attribute {name}={value!r} is not a whole number in ASCII digits", el)
+        return int(value)
 
     def read(self) -> HuricExample:
         root = self.root
