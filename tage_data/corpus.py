@@ -187,11 +187,14 @@ def iter_records(path: Path | str) -> Iterator[Record]:
 
 
 def iter_instructions(path: Path | str) -> Iterator[Instruction]:
+    """Stream the instructions of a canonical corpus folder or ``.jsonl`` file (``tage_data.iter_load`` reads
+    every format)."""
     for rec in iter_records(path):
         yield rec.instruction
 
 
 def read_instructions(path: Path | str) -> list[Instruction]:
+    """Every instruction of a canonical corpus folder or ``.jsonl`` file, in file order."""
     return list(iter_instructions(path))
 
 
