@@ -13,6 +13,7 @@ from .findings import Finding
 from .grounding import bio_problems
 from .inventory import Inventory, Vocabulary, find_vocabulary
 from .model import Argument, Instruction, Modifier, Task
+from .suggestions import check_suggestions
 
 
 # Control characters (Unicode category Cc) other than tab and line ends: invisible, they end C strings (NUL),
@@ -186,6 +187,8 @@ def check_instruction(ins: Instruction, inv: Inventory, vocab_loader: Callable[[
             tok = tokens[p.index] if p.index < n else ""
             out.append(Finding("", 0, p.code, f"{layer.vocabulary}, token {p.index} ({tok!r}): {p.message}",
                                text=layer.tags[p.index]))
+    if ins.suggestions is not None:
+        out += check_suggestions(ins, inv, vocab_loader)
     return out
 
 

@@ -1,7 +1,8 @@
 """Validator findings and the registry of their stable codes (like a linter's).
 
 Codes are grouped: TG1xx span-string syntax, TG2xx types, TG3xx structure, TG4xx grounding layers,
-TG5xx span column vs seq2seq column, TG6xx text and tokens, TG7xx files, TG8xx across instructions.
+TG5xx span column vs seq2seq column, TG6xx text and tokens, TG7xx files, TG8xx across instructions, TG9xx a
+model's suggestion layer (:mod:`tage_data.suggestions`).
 """
 
 from __future__ import annotations
@@ -63,6 +64,13 @@ CODES: dict[str, tuple[str, str]] = {
     "TG802": ("error", "identical inputs annotated differently"),
     "TG803": ("error", "test input also occurs in train or dev"),
     "TG804": ("error", "duplicate instruction id"),
+    "TG901": ("error", "suggestion span outside the tokens"),
+    "TG902": ("error", "unknown type in a suggestion"),
+    "TG903": ("error", "suggested grounding label outside the vocabulary"),
+    "TG904": ("error", "suggested chunks without a known vocabulary"),
+    "TG905": ("error", "overlapping suggested chunks"),
+    "TG906": ("warning", "the same suggestion twice"),
+    "TG907": ("warning", "open suggestions on an instruction marked done"),
 }
 
 

@@ -139,8 +139,11 @@ class Provenance(_Frozen):
     extra: dict[str, Any] = Field(default_factory=dict)
 
 
+from .suggestions import SuggestionLayer  # noqa: E402  (it builds on the types above)
+
+
 class Instruction(BaseModel):
-    """One instruction with its task layer and grounding layers."""
+    """One instruction with its task layer, grounding layers and, apart from both, a model's suggestions."""
 
     model_config = ConfigDict(extra="forbid", validate_assignment=False)
 
@@ -155,6 +158,7 @@ class Instruction(BaseModel):
     annotator: str | None = None
     updated_at: Annotated[datetime, Strict()] | None = None  # an ISO 8601 string in JSON, never a number
     notes: tuple[str, ...] = ()
+    suggestions: SuggestionLayer | None = None  # what a model proposes: never an annotation (tage_data.suggestions)
 
     @field_validator("tokens")
     @classmethod

@@ -20,6 +20,8 @@ from tage_data.errors import InputError
 from .config import Config
 from .data import Labels
 
+WEIGHTS = "model.safetensors"
+
 
 def build_model(cfg: Config, bert, labels: Labels):
     if cfg.model.kind == "tage":
@@ -54,22 +56,35 @@ def save_model(folder: Path, model, cfg: Config, labels: Labels, tokenizer, metr
 
 def load_model(folder: Path | str):
     """(model in eval mode, tokenizer, config, labels) from a model folder."""
-    from safetensors.torch import load_file
     from transformers import AutoTokenizer
 
     from .encoders import encoder_from_config
 
     folder = Path(folder)
-    for name in ("model.safetensors", "config.json", "inventories.json", "encoder/config.json"):
-        if not (folder / name).exists():
-            raise InputError(f"not a tagE model folder: {name} is missing", file=str(folder),
-                             fix="point at the folder `tage train` wrote (its best/ sub-folder)")
+    _check_folder(folder)
     cfg = Config.from_dict(json.loads((folder / "config.json").read_text(encoding="utf-8")), str(folder / "config.json"))
     labels = Labels.from_file(folder / "inventories.json")
     tokenizer = AutoTokenizer.from_pretrained(str(folder / "encoder"), use_fast=True)
     bert = encoder_from_config(json.loads((folder / "encoder" / "config.json").read_text(encoding="utf-8")))
     model = build_model(cfg, bert, labels)
-    weights = load_file(str(folder / "model.safetensors"))
+    model.load_state_dict(_fitting_weights(model, folder, "train the model again with this version of tage "
+                                                          "(the layout of the decoders changed)"), strict=True)
+    model.eval()
+    return model, tokenizer, cfg, labels
+
+
+def _check_folder(folder: Path) -> None:
+    for name in (WEIGHTS, "config.json", "inventories.json", "encoder/config.json"):
+        if not (folder / name).exists():
+            raise InputError(f"not a tagE model folder: {name} is missing", file=str(folder),
+                             fix="point at the folder `tage train` wrote (its best/ sub-folder)")
+
+
+def _fitting_weights(model, folder: Path, fix: str) -> dict:
+    """The weights of ``folder``, when they fit ``model`` key for key and shape for shape."""
+    from safetensors.torch import load_file
+
+    weights = load_file(str(folder / WEIGHTS))
     expected = model.state_dict()
     missing = sorted(expected.keys() - weights.keys())
     unexpected = sorted(weights.keys() - expected.keys())
@@ -80,11 +95,58 @@ def load_model(folder: Path | str):
         parts = [f"{what}: {some(names)}" for what, names in
                  (("missing", missing), ("not in this model", unexpected), ("of another shape", wrong)) if names]
         raise InputError("the saved weights do not fit this version's model (" + "; ".join(parts) + ")",
-                         file=str(folder / "model.safetensors"),
-                         fix="train the model again with this version of tage (the layout of the decoders changed)")
-    model.load_state_dict(weights, strict=True)
-    model.eval()
-    return model, tokenizer, cfg, labels
+                         file=str(folder / WEIGHTS), fix=fix)
+    return weights
+
+
+# The settings that make the weights of two runs interchangeable (layer sizes, what the encoder is, how words
+# are read from it); the others (dropout, decoding limits, max_subwords, everything in [train]) may differ.
+ARCHITECTURE = {"encoder": ("name", "pooling", "tiny_hidden", "tiny_layers"),
+                "model": ("kind", "hidden", "type_dim", "attention", "grounding_feeds_arguments")}
+
+
+def init_from(model, folder: Path | str, cfg: Config, labels: Labels) -> None:
+    """Load the weights of the model folder ``folder`` into ``model`` (a new run of ``cfg``, labels ``labels``):
+    the label inventories and the architecture must be the same, else one clear error saying what differs."""
+    folder = Path(folder)
+    where = "train.init_from"
+    if not folder.is_dir():
+        raise InputError("no such model folder", file=str(folder), fix=f"set {where} to a folder `tage train` wrote (its best/)")
+    _check_folder(folder)
+    theirs = Labels.from_file(folder / "inventories.json")
+    diffs = []
+    for what, a, b in (("task types", theirs.task_types, labels.task_types),
+                       ("argument types", theirs.argument_types, labels.argument_types),
+                       ("grounding tags", theirs.tags, labels.tags)):
+        if a != b:
+            only_theirs, only_ours = sorted(set(a) - set(b)), sorted(set(b) - set(a))
+            detail = "; ".join(x for x in (f"only the model's: {', '.join(only_theirs[:5])}" if only_theirs else "",
+                                           f"only this run's: {', '.join(only_ours[:5])}" if only_ours else "") if x)
+            diffs.append(f"{what} differ ({detail or 'same names, another order'})")
+    if theirs.vocabulary != labels.vocabulary:
+        diffs.insert(0, f"vocabulary {theirs.vocabulary} (the model) vs {labels.vocabulary} (this run)")
+    if diffs:
+        raise InputError("the label inventories of the model differ from this run's: " + "; ".join(diffs),
+                         file=str(folder / "inventories.json"),
+                         fix="train with the inventories and train.vocabulary the model was trained with, or start "
+                             "from scratch (no train.init_from)")
+    saved = json.loads((folder / "config.json").read_text(encoding="utf-8"))
+    ours = cfg.to_dict()
+    changed = [f"{section}.{key}={saved.get(section, {}).get(key)!r} (this run: {ours[section][key]!r})"
+               for section, keys in ARCHITECTURE.items() for key in keys
+               if saved.get(section, {}).get(key) != ours[section][key]]
+    if changed:
+        raise InputError("the model's architecture differs from this run's: " + ", ".join(changed),
+                         file=str(folder / "config.json"),
+                         fix="give this run the model's settings (e.g. the same --config), or no train.init_from")
+    model.load_state_dict(_fitting_weights(model, folder, "train.init_from needs a model of this version of tage"))
+
+
+def weights_sha256(folder: Path | str) -> str:
+    """The sha256 of a model folder's weights file: what names the model in the suggestions it makes."""
+    from tage_data.corpus import sha256_file
+
+    return sha256_file(Path(folder) / WEIGHTS)
 
 
 def write_json(path: Path, data: dict) -> None:

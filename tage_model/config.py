@@ -11,6 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from tage_data.errors import InputError
+from tage_data.inventory import DEFAULT_VOCABULARY
+from tage_data.model import Status
+from tage_data.text import comma_list
 
 
 @dataclass
@@ -41,7 +44,14 @@ class TrainConfig:
     corpus: str = ""  # canonical corpus folder (or .jsonl) holding the splits below
     train_split: str = "train"
     dev_split: str = "dev"
-    vocabulary: str = "tage-release@1"  # grounding layer to learn
+    vocabulary: str = DEFAULT_VOCABULARY  # grounding layer to learn
+    # Train (and select on dev) only instructions of these statuses, a comma list ("done", "done,needs_review");
+    # empty: all. An annotated queue holds todo instructions with no tasks: they are not training data.
+    statuses: str = ""
+    # Start from the weights of an earlier model folder (e.g. runs/a/best) instead of the pretrained encoder and
+    # random heads; its label inventories and architecture ([encoder], [model] sizes) must be this run's.
+    # A run that resumes from its own last/ ignores it.
+    init_from: str = ""
     out: str = "runs/tage"
     seed: int = 13
     batch_size: int = 16
@@ -61,6 +71,8 @@ class TrainConfig:
     grad_clip: float = 1.0
     limit_train: int | None = None  # use only the first N training instructions (smoke runs)
     progress: bool = True
+    # At the end, fit the temperatures of the confidence scores on the dev split for best/ (calibration.json).
+    calibrate: bool = True
 
 
 @dataclass
@@ -125,7 +137,20 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         raise InputError(f"{dotted} must be a {type(current).__name__}, not {value!r}", file=where)
     if dotted in CHOICES and value not in CHOICES[dotted]:
         raise InputError(f"{dotted} must be one of {', '.join(CHOICES[dotted])}, not {value!r}", file=where)
+    if dotted == "train.statuses":
+        statuses_of(value, where)
     setattr(part, key, value)
+
+
+def statuses_of(value: str, where: str = "config") -> frozenset[Status] | None:
+    """The statuses of ``train.statuses`` (None: all)."""
+    names = comma_list(value)
+    known = [s.value for s in Status]
+    wrong = [n for n in names if n not in known]
+    if wrong:
+        raise InputError(f"train.statuses: unknown status {wrong[0]!r}", file=where,
+                         fix=f"a comma list of {', '.join(known)} (e.g. train.statuses=done)")
+    return frozenset(Status(n) for n in names) or None
 
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> Config:

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import torch
 
-from tage_data.corpus import iter_records
 from tage_data.errors import InputError
-from tage_data.inventory import load_inventory, load_vocabulary
-from tage_data.model import Instruction
+from tage_data.inventory import DEFAULT_VOCABULARY, load_inventory, load_vocabulary
+from tage_data.model import Instruction, Status
+from tage_data.corpus import iter_records
 
 EOS = "EOS"
 
@@ -34,7 +34,7 @@ class Labels:
     vocabulary: str  # name@version of the grounding layer
 
     @classmethod
-    def default(cls, vocabulary: str = "tage-release@1") -> "Labels":
+    def default(cls, vocabulary: str = DEFAULT_VOCABULARY) -> "Labels":
         inv = load_inventory()
         voc = load_vocabulary(vocabulary)
         return cls((EOS, *inv.task_types), (EOS, *inv.argument_types), tuple(voc.tags), voc.key)
@@ -90,12 +90,13 @@ def encode_instruction(ins: Instruction, labels: Labels) -> Example:
 
 
 def load_examples(corpus: str | Path, split: str | None, labels: Labels,
-                  skipped: list[str] | None = None) -> list[Example]:
-    """Examples of one split (``None``: every instruction); instructions that cannot be encoded go to ``skipped``."""
+                  skipped: list[str] | None = None, statuses: frozenset[Status] | None = None) -> list[Example]:
+    """Examples of one split (``None``: every instruction) and, when given, of these statuses only;
+    instructions that cannot be encoded go to ``skipped``."""
     out = []
-    for rec in iter_records(corpus):
+    for rec in iter_records(corpus):  # an annotated queue may carry suggestions: they are ignored
         ins = rec.instruction
-        if split is not None and ins.split != split:
+        if (split is not None and ins.split != split) or (statuses is not None and ins.status not in statuses):
             continue
         try:
             out.append(encode_instruction(ins, labels))
@@ -103,8 +104,10 @@ def load_examples(corpus: str | Path, split: str | None, labels: Labels,
             if skipped is not None:
                 skipped.append(f"{rec.file}:{rec.line}: {ins.id}: {e}")
     if not out:
-        raise InputError(f"no usable instructions of split {split!r}", file=str(corpus),
-                         fix="check the split names with `tage validate`, or set train.train_split / train.dev_split")
+        which = f"split {split!r}" + (f" with status {', '.join(sorted(s.value for s in statuses))}" if statuses else "")
+        raise InputError(f"no usable instructions of {which}", file=str(corpus),
+                         fix="check the split names and statuses with `tage stats`, or set train.train_split / "
+                             "train.dev_split / train.statuses")
     return out
 
 

@@ -281,8 +281,12 @@ class TagE(nn.Module):
 
     # -- inference ---------------------------------------------------------------------------------------
     @torch.no_grad()
-    def parse(self, batch: Batch) -> list[dict]:
-        """Greedy decoding; per example {"tasks": [(start, end, type, [(start, end, type), ...])], "tags": [...]}."""
+    def parse(self, batch: Batch, distributions: bool = False):
+        """Greedy decoding; per example {"tasks": [(start, end, type, [(start, end, type), ...])], "tags": [...]}.
+
+        With ``distributions``, also the :class:`Distributions` the choices were made from (for confidence
+        scores), and each example's dict says which of their rows its tasks and arguments are
+        (``task_rows``: one per task; ``argument_rows``: one list per task)."""
         h, ground = self.encode(batch)
         mask = batch.word_mask
         t = self.decode_tasks(h, mask, self.cfg.max_tasks, greedy=True)
@@ -293,7 +297,12 @@ class TagE(nn.Module):
         t_s, t_e = t_s.view(B, Tn), t_e.view(B, Tn)
 
         bi, ji = t_alive.nonzero(as_tuple=True)
+        if distributions:
+            task_choices = SpanChoices(t.start[bi, ji], t.end[bi, ji], t.type[bi, ji],
+                                       torch.stack([t_s[bi, ji], t_e[bi, ji], t_type[bi, ji]], -1), bi)
         args: list[list] = [[] for _ in range(bi.numel())]
+        arg_rows: list[list[int]] = [[] for _ in range(bi.numel())]
+        arg_choices = SpanChoices.empty(N, len(self.labels.argument_types), h)
         if bi.numel():
             a = self.decode_arguments(self.argument_states(h, ground), mask, bi, t.hidden[bi, ji],
                                       self.cfg.max_arguments, greedy=True)
@@ -301,14 +310,58 @@ class TagE(nn.Module):
             a_type = a.type.argmax(-1)
             a_alive = (a_type != 0).long().cumprod(-1).bool()
             a_s, a_e = best_spans(a.start.flatten(0, 1), a.end.flatten(0, 1), mask[bi].repeat_interleave(An, 0))
-            a_s, a_e = a_s.view(M, An).tolist(), a_e.view(M, An).tolist()
+            a_s, a_e = a_s.view(M, An), a_e.view(M, An)
+            if distributions:
+                mi, ki = a_alive.nonzero(as_tuple=True)  # row-major: the order of ``args`` below
+                arg_choices = SpanChoices(a.start[mi, ki], a.end[mi, ki], a.type[mi, ki],
+                                          torch.stack([a_s[mi, ki], a_e[mi, ki], a_type[mi, ki]], -1), mi)
+                for row, m in enumerate(mi.tolist()):
+                    arg_rows[m].append(row)
+            a_s, a_e = a_s.tolist(), a_e.tolist()
             a_type, a_alive = a_type.tolist(), a_alive.tolist()
             args = [[(a_s[m][k], a_e[m][k], a_type[m][k]) for k in range(An) if a_alive[m][k]] for m in range(M)]
 
         # Assembling Python results (not part of the batched computation).
         tags = ground.argmax(-1).tolist()
         out = [{"tasks": [], "tags": tags[b][: int(batch.lengths[b])]} for b in range(B)]
+        if distributions:
+            for o in out:
+                o["task_rows"], o["argument_rows"] = [], []
         t_s, t_e, t_type = t_s.tolist(), t_e.tolist(), t_type.tolist()
         for m, (b, j) in enumerate(zip(bi.tolist(), ji.tolist())):
             out[b]["tasks"].append((t_s[b][j], t_e[b][j], t_type[b][j], args[m]))
-        return out
+            if distributions:
+                out[b]["task_rows"].append(m)
+                out[b]["argument_rows"].append(arg_rows[m])
+        if not distributions:
+            return out
+        return out, Distributions(task_choices, arg_choices, ground, mask)
+
+
+@dataclass
+class SpanChoices:
+    """The distributions behind M chosen spans (tasks or arguments), one row each."""
+
+    start: torch.Tensor  # (M,N) log p(start)
+    end: torch.Tensor  # (M,N) log p(end)
+    type: torch.Tensor  # (M,C) log p(type)
+    chosen: torch.Tensor  # (M,3) the chosen start, end and type
+    owner: torch.Tensor  # (M,) tasks: the example; arguments: the row of their task
+
+    def cpu(self) -> "SpanChoices":
+        return SpanChoices(*(x.cpu() for x in (self.start, self.end, self.type, self.chosen, self.owner)))
+
+    @classmethod
+    def empty(cls, n_words: int, n_types: int, like: torch.Tensor) -> "SpanChoices":
+        z = like.new_zeros
+        return cls(z(0, n_words), z(0, n_words), z(0, n_types), z(0, 3, dtype=torch.long), z(0, dtype=torch.long))
+
+
+@dataclass
+class Distributions:
+    """What one batch's choices were made from: the span choices and the grounding logits (B,N,K)."""
+
+    tasks: SpanChoices
+    arguments: SpanChoices
+    grounding: torch.Tensor
+    word_mask: torch.Tensor  # (B,N)

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import random
 import sys
 import time
@@ -30,12 +29,13 @@ from pathlib import Path
 import torch
 import torch.distributed as dist
 
-from tage_data.corpus import read_instructions
 from tage_data.errors import InputError
+from tage_data.corpus import iter_records
 
-from .checkpoint import build_model, save_model, write_json
-from .config import Config
+from .checkpoint import build_model, init_from, save_model, write_json
+from .config import Config, statuses_of
 from .data import Labels, collate, load_examples
+from .distributed import setup
 from .encoders import load_encoder, load_tokenizer
 
 
@@ -48,19 +48,7 @@ class TrainResult:
     best_dev: dict
     minutes: float
     stopped_because: str
-
-
-def _setup_distributed() -> tuple[int, int, torch.device]:
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    if world > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    rank = dist.get_rank() if world > 1 else 0
-    if torch.cuda.is_available():
-        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
-        torch.cuda.set_device(device)
-    else:
-        device = torch.device("cpu")
-    return rank, world, device
+    calibration: object = None  # tage_model.calibration.Calibration of best/, when it was fitted
 
 
 def seed_everything(seed: int) -> None:
@@ -132,7 +120,7 @@ def train(cfg: Config, log=None) -> TrainResult:
     t = cfg.train
     if not t.corpus:
         raise InputError("no training corpus given", fix="set train.corpus=<corpus folder> (e.g. from `tage import tage-release`)")
-    rank, world, device = _setup_distributed()
+    rank, world, device = setup()
     main = rank == 0
     log = log or (lambda s: print(s, file=sys.stderr)) if main else (lambda s: None)
     if t.threads:
@@ -141,13 +129,16 @@ def train(cfg: Config, log=None) -> TrainResult:
     out = Path(t.out)
 
     labels = Labels.default(t.vocabulary)
+    statuses = statuses_of(t.statuses)
     skipped: list[str] = []
-    train_ex = load_examples(t.corpus, t.train_split, labels, skipped)
+    train_ex = load_examples(t.corpus, t.train_split, labels, skipped, statuses)
     if t.limit_train:
         train_ex = train_ex[: t.limit_train]
-    dev_gold = [i for i in read_instructions(t.corpus) if i.split == t.dev_split]
+    dev_gold = [r.instruction for r in iter_records(t.corpus)
+                if (i := r.instruction).split == t.dev_split and (statuses is None or i.status in statuses)]
     if not dev_gold:
-        raise InputError(f"no instructions of split {t.dev_split!r}", file=t.corpus, fix="set train.dev_split")
+        raise InputError(f"no instructions of split {t.dev_split!r}" + (f" with status {t.statuses}" if statuses else ""),
+                         file=t.corpus, fix="set train.dev_split (or train.statuses)")
     for s in skipped[:5]:
         log(f"skipped (cannot be encoded): {s}")
 
@@ -171,9 +162,13 @@ def train(cfg: Config, log=None) -> TrainResult:
         rng = load_file(str(last / "rng.safetensors"))
         torch.set_rng_state(rng["torch"])
         log(f"resuming from {last}: epoch {state['epoch'] + 1}, batch {state['batch']}, step {state['step']}")
-    elif main:
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(out / "config.json", cfg.to_dict())
+    else:
+        if t.init_from:  # every rank: DDP checks that all start from the same weights
+            init_from(model, t.init_from, cfg, labels)
+            log(f"starting from the weights of {t.init_from}")
+        if main:
+            out.mkdir(parents=True, exist_ok=True)
+            write_json(out / "config.json", cfg.to_dict())
 
     net = model
     if world > 1:
@@ -261,14 +256,33 @@ def train(cfg: Config, log=None) -> TrainResult:
                 break
     minutes = (time.monotonic() - start_time) / 60
     best_dev: dict = {}
+    calibration = None
     if main:
         best_entry = max(state["history"], key=lambda e: e["dev"][t.select_on]) if state["history"] else {}
         best_dev = best_entry.get("dev", {})
         log(f"stopped ({stopped}) after {state['step']} steps, {minutes:.1f} min; best dev {t.select_on} "
             f"{state['best']:.4f}; model in {out / 'best'}")
+        if t.calibrate and cfg.model.kind == "tage" and (out / "best").is_dir():
+            calibration = calibrate_folder(out / "best", dev_gold, corpus=t.corpus, split=t.dev_split, log=log)
     if world > 1:
         dist.barrier()
-    return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped)
+    return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped, calibration)
+
+
+def calibrate_folder(folder: Path, gold, *, corpus: str, split: str | None, log=None):
+    """Fit the temperatures of the model in ``folder`` on ``gold`` and store them there (calibration.json)."""
+    from .calibration import calibrate, save_calibration
+    from .predict import Parser
+
+    parser = Parser.from_pretrained(folder, precision="float32")  # as the dev evaluations during training
+    parser.calibration = None  # fitted from the raw distributions, whatever was stored before
+    cal = calibrate(parser, gold, corpus=corpus, split=split)
+    save_calibration(folder, cal)
+    if log:
+        t, b, a = cal.temperatures, cal.ece_before, cal.ece_after
+        log(f"calibrated on {split} ({len(gold)} instructions): temperatures task {t.task:g}, argument {t.argument:g}, "
+            f"grounding {t.grounding:g}; ECE {b['all']:.3f} -> {a['all']:.3f}")
+    return cal
 
 
 RUNTIME_KEYS = ("epochs", "max_minutes", "max_steps", "progress", "patience", "threads")

@@ -374,3 +374,225 @@ def test_parser_in_bfloat16_parses_like_float32(tmp_path):
     with pytest.raises(InputError, match="unknown precision"):
         encoder_dtype("float8")
 
+
+
+# -- confidence scores and their calibration -------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def overfitted(tmp_path_factory) -> Path:
+    """A model folder that parses the ten samples exactly (trained once for the tests below)."""
+    model, tok, cfg, labels, _ = _overfit("tage")
+    folder = tmp_path_factory.mktemp("overfitted") / "run" / "best"
+    save_model(folder, model, cfg, labels, tok)
+    return folder
+
+
+def test_every_element_of_a_parse_has_a_score(overfitted):
+    parser = Parser.from_pretrained(overfitted)
+    pairs = parser.parse_scored([s.text for s in SAMPLES], [s.id for s in SAMPLES])
+    for gold, (ins, layer) in zip(SAMPLES, pairs):
+        assert ins.tasks == gold.tasks and ins.id == gold.id
+        # the layer holds exactly the parse's elements, in its order
+        assert [(t.span, t.type, [(a.span, a.type) for a in t.arguments]) for t in layer.tasks] == \
+            [(t.span, t.type, [(a.span, a.type) for a in t.arguments]) for t in ins.tasks]
+        from tage_data.grounding import chunks
+
+        assert [(c.span, c.label) for c in layer.chunks] == [(c.span, c.label) for c in chunks(ins.grounding[0].tags)]
+        scores = [t.score for t in layer.tasks] + [a.score for t in layer.tasks for a in t.arguments] + \
+            [c.score for c in layer.chunks]
+        assert all(0.0 < s <= 1.0 for s in scores), scores
+        assert layer.score == (min(scores) if scores else 0.0)
+        assert layer.model.name == "tage-model:run/best" and not layer.model.calibrated
+    from tage_model.checkpoint import weights_sha256
+
+    assert pairs[0][1].model.sha256 == weights_sha256(overfitted)
+    # an argument's score includes its task's: never above it
+    assert all(a.score <= t.score for _, layer in pairs for t in layer.tasks for a in t.arguments)
+    # a parse with scores is the same parse
+    assert [p.tasks for p in parser.parse_many([s.text for s in SAMPLES])] == [ins.tasks for ins, _ in pairs]
+
+
+def _synthetic(temperature: float, n: int = 4000, seed: int = 0):
+    """Elements whose chance of being right is their score at ``temperature``: the fit must find it."""
+    from tage_model.calibration import Stacked
+    from tage_model.model import SpanChoices
+
+    g = torch.Generator().manual_seed(seed)
+
+    def choices(m):
+        dist = [torch.log_softmax(torch.randn(m, k, generator=g) * 2, -1) for k in (6, 6, 5)]
+        chosen = torch.stack([d.argmax(-1) for d in dist], -1)  # greedy, as the model chooses
+        return SpanChoices(*dist, chosen, torch.zeros(m, dtype=torch.long))
+
+    tasks = choices(n)
+    s = Stacked(tasks, torch.zeros(n, dtype=torch.bool), choices(0), torch.zeros(0, dtype=torch.long),
+                torch.zeros(0, dtype=torch.bool), torch.zeros(0, 4), torch.zeros(0, dtype=torch.long),
+                torch.zeros(0, dtype=torch.long), torch.zeros(0, dtype=torch.bool))
+    p = s.task_scores(temperature)
+    s.task_correct = torch.rand(n, generator=g) < p
+    return s
+
+
+def test_temperature_scaling_finds_the_temperature_that_calibrates():
+    from tage_model.calibration import Temperatures, ece, fit
+
+    for true in (0.5, 2.0):
+        s = _synthetic(true)
+        temps = fit(s)
+        assert temps.task == pytest.approx(true, rel=0.15)
+        assert temps.argument == 1.0 and temps.grounding == 1.0  # nothing to fit: no such elements
+        after, before = ece(s.task_scores(temps.task), s.task_correct), ece(s.task_scores(1.0), s.task_correct)
+        assert after < 0.03 < before
+    assert Temperatures() == Temperatures(1.0, 1.0, 1.0)
+
+
+def test_expected_calibration_error_by_hand():
+    from tage_model.calibration import ece, reliability
+
+    scores = torch.tensor([0.05, 0.05, 0.95, 0.95, 1.0])
+    correct = torch.tensor([False, True, True, True, True])
+    bins = reliability(scores, correct, bins=10)
+    assert [b.count for b in bins] == [2, 0, 0, 0, 0, 0, 0, 0, 0, 3]  # a score of 1 is in the last bin
+    # bin 0: mean 0.05, right 0.5 -> |0.45| x 2/5; bin 9: mean 0.9667, right 1 -> 0.0333 x 3/5
+    assert ece(scores, correct, bins=10) == pytest.approx(0.45 * 0.4 + (1 - (0.95 + 0.95 + 1) / 3) * 0.6)
+    assert ece(torch.zeros(0), torch.zeros(0, dtype=torch.bool)) == 0.0
+
+
+def test_calibration_is_stored_with_the_model_and_checked_against_its_weights(overfitted, tmp_path):
+    import shutil
+
+    from tage_data.errors import InputError
+    from tage_model.calibration import Calibration, Temperatures, calibrate, load_calibration, save_calibration
+
+    folder = tmp_path / "m"
+    shutil.copytree(overfitted, folder)
+    parser = Parser.from_pretrained(folder)
+    dev = [s.model_copy(update={"tasks": s.tasks[:1] if i % 2 else s.tasks}) for i, s in enumerate(SAMPLES)]
+    cal = calibrate(parser, dev, corpus="samples", split="dev")
+    assert cal.elements["task"] == sum(len(s.tasks) for s in SAMPLES) and cal.fitted_on["instructions"] == 10
+    save_calibration(folder, cal)
+    again = Parser.from_pretrained(folder)
+    assert again.calibration == load_calibration(folder) == cal and again.temperatures == cal.temperatures
+    assert again.parse_scored(["pick up the cup"])[0][1].model.calibrated
+    save_calibration(folder, Calibration(Temperatures(), "0" * 64, {}, {}, {}, {}))  # fitted for other weights
+    with pytest.raises(InputError, match="fitted for other weights"):
+        Parser.from_pretrained(folder)
+    (folder / "calibration.json").write_text("{}")
+    with pytest.raises(InputError, match="unreadable calibration"):
+        Parser.from_pretrained(folder)
+
+
+def test_calibrate_and_predict_json_on_the_command_line(overfitted, tmp_path):
+    import shutil
+
+    from tage_data.errors import InputError
+
+    folder = tmp_path / "m"
+    shutil.copytree(overfitted, folder)
+    corpus = _corpus(tmp_path)
+    res = _calibrate("--model", str(folder), "--corpus", str(corpus), "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.stdout)["fitted_on"]["split"] == "dev" and (folder / "calibration.json").exists()
+    out = _cli("predict", "pick up the cup", "go to the kitchen", "-m", str(folder), "--format", "json")
+    assert out.returncode == 0, out.stderr
+    first = json.loads(out.stdout.splitlines()[0])
+    assert first["calibrated"] is True and 0 <= first["confidence"] <= 1
+    assert [t["type"] for t in first["tasks"]] == ["Picking"] and 0 < first["tasks"][0]["score"] <= 1
+    assert 0 < first["tasks"][0]["arguments"][0]["score"] <= 1
+    assert first["chunks"] == [{"label": "cup", "phrase": "cup", "span": [3, 3], "score": first["chunks"][0]["score"]}]
+    with pytest.raises(InputError, match="no instructions of split 'nope'"):
+        _calibrate("--model", str(folder), "--corpus", str(corpus), "--split", "nope")
+
+
+def _calibrate(*args: str):
+    """``tage calibrate`` in this process (its module attaches it to the app when imported)."""
+    from typer.testing import CliRunner
+
+    import tage_model.commands.calibrate  # noqa: F401
+    from tage_data.cli.app import app
+
+    res = CliRunner().invoke(app, ["calibrate", *args])
+    if res.exception and not isinstance(res.exception, SystemExit):
+        raise res.exception
+    return res
+
+
+def test_the_baseline_has_no_scores(tmp_path):
+    from tage_data.errors import InputError
+
+    cfg = tiny_config("model.kind=bio")
+    model, tok, labels = _tiny_model(cfg)
+    save_model(tmp_path / "m", model, cfg, labels, tok)
+    with pytest.raises(InputError, match="confidence scores need a tagE model"):
+        Parser.from_pretrained(tmp_path / "m").parse_scored(["turn left"])
+    res = _cli("predict", "turn left", "-m", str(tmp_path / "m"), "--format", "json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert "confidence" not in out and all("score" not in t for t in out["tasks"])
+
+
+# -- retraining: init_from and statuses ------------------------------------------------------------------------
+def _loop_corpus(tmp_path) -> Path:
+    """Train and dev instructions, half of them done, the others a todo queue without annotation."""
+    from tage_data.model import Status
+
+    items = []
+    for i, s in enumerate(SAMPLES):
+        for split in ("train", "dev"):
+            todo = i % 2 == 1
+            items.append(s.model_copy(update={"id": f"{s.id}-{split}", "split": split,
+                                              "status": Status.todo if todo else Status.done,
+                                              "tasks": () if todo else s.tasks}))
+    write_corpus(tmp_path / "loop", items, name="loop")
+    return tmp_path / "loop"
+
+
+def test_training_only_on_chosen_statuses(tmp_path):
+    from tage_data.errors import InputError
+    from tage_data.model import Status
+    from tage_model.data import load_examples
+    from tage_model.train import train
+
+    corpus = _loop_corpus(tmp_path)
+    labels = Labels.default(VOCAB)
+    assert len(load_examples(corpus, "train", labels)) == 10
+    done = load_examples(corpus, "train", labels, statuses=frozenset({Status.done}))
+    assert [e.id for e in done] == [f"{s.id}-train" for s in SAMPLES[::2]]
+    with pytest.raises(InputError, match="no usable instructions of split 'train' with status needs_review"):
+        load_examples(corpus, "train", labels, statuses=frozenset({Status.needs_review}))
+    with pytest.raises(InputError, match="train.statuses: unknown status 'finished'"):
+        tiny_config("train.statuses=done,finished")
+    assert tiny_config("train.statuses=done, needs_review").train.statuses == "done, needs_review"
+    r = train(tiny_config(f"train.corpus={corpus}", f"train.out={tmp_path / 'run'}", "train.statuses=done",
+                          "train.batch_size=5", "train.epochs=1", "train.progress=false"))
+    assert r.steps == 1  # 5 done train instructions, batch 5
+    cal = json.loads((tmp_path / "run" / "best" / "calibration.json").read_text())
+    assert cal["fitted_on"]["instructions"] == 5 and cal["fitted_on"]["split"] == "dev"  # the done dev ones
+
+
+def test_training_can_start_from_an_earlier_model(tmp_path):
+    from safetensors.torch import load_file
+
+    from tage_data.errors import InputError
+    from tage_model.train import train
+
+    corpus = _corpus(tmp_path)
+    common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.calibrate=false"]
+    train(tiny_config(*common, f"train.out={tmp_path / 'a'}", "train.max_steps=3"))
+    first = tmp_path / "a" / "best"
+    # With learning rates of 0 nothing moves: the new run's weights are exactly the ones it started from.
+    train(tiny_config(*common, f"train.out={tmp_path / 'b'}", f"train.init_from={first}", "train.max_steps=1",
+                      "train.lr=0", "train.head_lr=0"))
+    a, b = load_file(str(first / "model.safetensors")), load_file(str(tmp_path / "b" / "last" / "model.safetensors"))
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    # ... and without init_from they are not (the heads start at random, the encoder from its own weights)
+    train(tiny_config(*common, f"train.out={tmp_path / 'c'}", "train.max_steps=1", "train.lr=0", "train.head_lr=0",
+                      "train.seed=5"))
+    c = load_file(str(tmp_path / "c" / "last" / "model.safetensors"))
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+    with pytest.raises(InputError, match="label inventories of the model differ.*vocabulary tage-release@1"):
+        train(tiny_config(*common, f"train.out={tmp_path / 'd'}", f"train.init_from={first}",
+                          "train.vocabulary=alfred-objects"))
+    with pytest.raises(InputError, match=r"architecture differs from this run's: model.hidden=64 \(this run: 32\)"):
+        train(tiny_config(*common, f"train.out={tmp_path / 'e'}", f"train.init_from={first}", "model.hidden=32"))
+    with pytest.raises(InputError, match="no such model folder"):
+        train(tiny_config(*common, f"train.out={tmp_path / 'f'}", f"train.init_from={tmp_path / 'nothing'}"))
