@@ -9,6 +9,23 @@ from hypothesis import HealthCheck, settings
 settings.register_profile("tage", deadline=None, suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("tage")
 
+def pytest_configure(config):
+    config.addinivalue_line("markers", "extra(name, ...): needs these optional extras; skipped when one is missing")
+
+
+def pytest_runtest_setup(item):
+    """``@pytest.mark.extra("nlp")`` (or a module's ``pytestmark``): skip cleanly, naming the extra, on a machine
+    without it, exactly as the toolkit itself decides that an extra is missing (tage_data.extras.require)."""
+    from tage_data.extras import MissingExtraError, require
+
+    for mark in item.iter_markers("extra"):
+        for extra in mark.args:
+            try:
+                require(extra)
+            except MissingExtraError as e:
+                pytest.skip(f"needs the {extra} extra: {e.fix}")
+
+
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
 

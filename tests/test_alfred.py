@@ -16,6 +16,8 @@ from tage_data.errors import InputError
 from tage_data.model import Status
 from tage_data.validator import validate_paths
 
+pytestmark = pytest.mark.extra("nlp")
+
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "alfred"
 TREE = FIXTURES / "json_2.1.0"
 JSONL = FIXTURES / "annotations.jsonl"

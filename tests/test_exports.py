@@ -39,6 +39,7 @@ FULL = [
 
 # --- spaCy DocBin: lossless -------------------------------------------------------------------------------
 
+@pytest.mark.extra("nlp")
 @SETTINGS
 @given(CORPORA)
 def test_docbin_round_trips_everything(corpus):
@@ -51,6 +52,7 @@ def test_docbin_round_trips_everything(corpus):
     assert by_split(back) == by_split(corpus)
 
 
+@pytest.mark.extra("nlp")
 def test_docbin_files_carry_every_field(tmp_path):
     export_docbin(FULL, tmp_path / "out")
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["export.json", "instructions.spacy",
@@ -58,6 +60,7 @@ def test_docbin_files_carry_every_field(tmp_path):
     assert by_split(list(read_docbin(tmp_path / "out"))) == by_split(FULL)
 
 
+@pytest.mark.extra("nlp")
 def test_docbin_layout_is_what_spacy_users_expect(tmp_path):
     import spacy
     from spacy.tokens import DocBin
@@ -234,6 +237,7 @@ def test_exports_never_replace_a_folder_they_did_not_write(tmp_path):
     export_conll([], tmp_path / "again")  # an earlier export is replaced
 
 
+@pytest.mark.extra("nlp")  # it goes through every exporter, the spaCy one too
 def test_spans_outside_the_tokens_are_skipped_not_truncated(tmp_path):
     ok = Instruction(id="ok", text="pick up the cup", tokens=("pick", "up", "the", "cup"), tasks=(
         Task(span=Span(start=0, end=1), type="Picking", arguments=(Argument(span=Span(start=3, end=3), type="Theme"),)),))
@@ -247,6 +251,7 @@ def test_spans_outside_the_tokens_are_skipped_not_truncated(tmp_path):
         assert "outside" in report.skipped[0][1]
 
 
+@pytest.mark.extra("nlp")  # it goes through every exporter, the spaCy one too
 def test_unsafe_split_names_are_refused(tmp_path):
     """The data model refuses such a split (names.py), but a model_copy is not validated: every writer checks."""
     from tage_data.exports.hf_datasets import export_hf_datasets
@@ -262,6 +267,7 @@ def test_unsafe_split_names_are_refused(tmp_path):
             assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
+@pytest.mark.extra("nlp")
 def test_cli_exports_and_spacy_import_round_trip(tage, tmp_path):
     ins = [Instruction(id=f"x/{i}", text="pick up the cup", tokens=("pick", "up", "the", "cup"), split=s,
                        tasks=(Task(span=Span(start=0, end=1), type="Picking",
@@ -295,6 +301,7 @@ def test_help_says_what_each_lossy_export_drops(tage):
         assert "Drops nothing" in " ".join(tage("export", fmt, "--help").out.split())
 
 
+@pytest.mark.extra("nlp")
 @pytest.mark.shared
 def test_release_round_trips_through_docbin(imported_release, tmp_path):
     corpus = read_instructions(imported_release)

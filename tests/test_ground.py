@@ -19,6 +19,8 @@ from tage_data.inventory import load_vocabulary
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Status, Task
 from tage_data.regrounding import GroundReport, Regrounder, ground_corpus, reground
 
+pytestmark = pytest.mark.extra("nlp")
+
 ROOT = Path(__file__).resolve().parents[1]
 RELEASE = ROOT / ".." / "shared" / "corpora" / "tage-release"
 OLD = "tage-release@1"

@@ -34,6 +34,8 @@ from tage_data.errors import InputError, TageError
 from tage_data.inventory import DEFAULT_VOCABULARY
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Status, Task
 
+pytestmark = pytest.mark.extra("nlp", "hf", "hub")
+
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = REPO / "tests" / "fixtures"
 HEADER = "input,tage_output,seq2seq_output\n"
