@@ -119,7 +119,7 @@ def parse_xml(data: bytes, file: str) -> tuple[Element, dict[int, int]]:
         raise HuricFileError("refused: the file references an external resource", file=file,
                              line=parser.parser.CurrentLineNumber,
                              fix="remove the external reference; a converter never fetches anything") from None
-    except (LookupError, UnicodeError) as e:  # an unknown or wrong encoding in the XML declaration
+    except (LookupError, UnicodeError, ValueError) as e:  # an unknown, wrong or (UTF-7, UTF-16) multi-byte encoding
         raise HuricFileError(f"cannot decode the file ({e})", file=file, line=1,
                              fix='HuRIC files are UTF-8: <?xml version="1.0" encoding="UTF-8"?>') from None
     except ParseError as e:
