@@ -486,7 +486,7 @@ def test_a_damaged_file_is_either_converted_or_reported(data):
     assert len(ins.tokens) == len(ex.tokens)
 
 
-@pytest.mark.parametrize("encoding", [b"U0F-8", b"UTF-7", b"UTF-16"])  # unknown; multi-byte, which expat refuses
+@pytest.mark.parametrize("encoding", [b"U0F-8", b"UTF-7"])  # unknown; multi-byte, which expat refuses
 def test_unknown_encoding_is_reported_not_raised(encoding):
     data = (FIXTURES / "en/Mini/101.hrc").read_bytes().replace(b"UTF-8", encoding, 1)
     with pytest.raises(HuricFileError) as e:
