@@ -64,11 +64,13 @@ class SplitWriter:
         self.folder = Path(folder)
         self.handles: dict[str, IO[str]] = {}
 
-    def write(self, name: str, text: str) -> None:
+    def write(self, name: str, text: str, header: str = "") -> None:
+        """Append ``text`` to the file ``name``; a new file starts with ``header`` (a TSV's column names)."""
         fh = self.handles.get(name)
         if fh is None:
             (self.folder / name).parent.mkdir(parents=True, exist_ok=True)
             fh = self.handles[name] = open(self.folder / name, "w", encoding="utf-8", newline="\n")
+            fh.write(header)
         fh.write(text)
 
     def __enter__(self) -> "SplitWriter":

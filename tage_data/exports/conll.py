@@ -14,7 +14,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
-from ..splitfiles import split_stem
+from ..splitfiles import SplitWriter, by_split
 from .common import ExportReport, export_folder, split_files, write_info
 
 FORMAT = "conll"
@@ -31,37 +31,28 @@ class Sentence:
     tags: tuple[str, ...]
 
 
+def _sentence(ins: Instruction, vocabulary: str) -> tuple[str, str]:
+    """(the file's header, the instruction's block); ``ValueError`` says why an instruction cannot be written."""
+    layer = ins.layer(vocabulary)
+    if layer is None:
+        raise ValueError(f"no {vocabulary} grounding layer")
+    if any(c in ins.id for c in "\t\r\n") or ins.id != ins.id.strip():
+        raise ValueError("id holds a tab, a newline or surrounding spaces")
+    if len(layer.tags) != len(ins.tokens) or any(not t or t != t.strip() or "\t" in t for t in layer.tags):
+        raise ValueError("the layer does not have one plain tag per token")
+    rows = "".join(f"{tok}\t{tag}\n" for tok, tag in zip(ins.tokens, layer.tags))
+    return f"# vocabulary = {layer.vocabulary}\n\n", f"# id = {ins.id}\n# text = {' '.join(ins.tokens)}\n{rows}\n"
+
+
 def export_conll(instructions: Iterable[Instruction], out: Path | str, *, vocabulary: str = DEFAULT_VOCABULARY,
                  inputs: Iterable[Path | str] = (), allow_empty: bool = False) -> ExportReport:
     """Write ``<split>.conll`` files; ``inputs`` (what ``instructions`` are read from) and ``allow_empty`` go to
     the output guard (:func:`common.export_folder`)."""
     report = ExportReport()
     with export_folder(out, FORMAT, report, inputs=inputs, allow_empty=allow_empty) as tmp:
-        handles: dict[str, object] = {}
-        try:
-            for ins in instructions:
-                layer = ins.layer(vocabulary)
-                if layer is None:
-                    report.skipped.append((ins.id, f"no {vocabulary} grounding layer"))
-                    continue
-                if any(c in ins.id for c in "\t\r\n") or ins.id != ins.id.strip():
-                    report.skipped.append((ins.id, "id holds a tab, a newline or surrounding spaces"))
-                    continue
-                if len(layer.tags) != len(ins.tokens) or any(not t or t != t.strip() or "\t" in t for t in layer.tags):
-                    report.skipped.append((ins.id, "the layer does not have one plain tag per token"))
-                    continue
-                key = split_stem(ins.split)
-                fh = handles.get(key)
-                if fh is None:
-                    fh = handles[key] = open(tmp / f"{key}{SUFFIX}", "w", encoding="utf-8", newline="\n")
-                    fh.write(f"# vocabulary = {layer.vocabulary}\n\n")
-                fh.write(f"# id = {ins.id}\n# text = {' '.join(ins.tokens)}\n")
-                fh.writelines(f"{tok}\t{tag}\n" for tok, tag in zip(ins.tokens, layer.tags))
-                fh.write("\n")
-                report.written[key] += 1
-        finally:
-            for fh in handles.values():
-                fh.close()
+        with SplitWriter(tmp) as files:
+            for key, (header, block) in by_split(instructions, lambda ins: _sentence(ins, vocabulary), report):
+                files.write(f"{key}{SUFFIX}", block, header)
         write_info(tmp, FORMAT, report, DROPS, vocabulary=vocabulary)
     return report
 

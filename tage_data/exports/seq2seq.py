@@ -16,7 +16,7 @@ from ..codecs.seq2seq import Seq2SeqTask, parse_seq2seq, write_seq2seq
 from ..errors import InputError, ParseError
 from ..inventory import DEFAULT_VOCABULARY
 from ..model import Instruction
-from ..splitfiles import split_stem
+from ..splitfiles import SplitWriter, by_split
 from .common import ExportReport, export_folder, read_info, span_outside, split_files, write_info
 from .release import instruction_to_seq2seq
 
@@ -47,44 +47,31 @@ def pair_of(ins: Instruction, vocabulary: str = DEFAULT_VOCABULARY) -> tuple[str
     return " ".join(ins.tokens), target
 
 
+def _line(ins: Instruction, vocabulary: str, fmt: str) -> str:
+    """The instruction's line of a ``fmt`` file; ``ValueError`` says why it cannot be written."""
+    if not ins.tasks:
+        raise ValueError("no tasks (unannotated)")
+    if (why := span_outside(ins)) is not None:
+        raise ValueError(why)
+    if fmt == "tsv" and any(c in ins.id for c in "\t\r\n"):
+        raise ValueError("id holds a tab or newline")
+    source, target = pair_of(ins, vocabulary)
+    if fmt == "jsonl":
+        return json.dumps({"id": ins.id, "source": source, "target": target}, ensure_ascii=False) + "\n"
+    return f"{ins.id}\t{source}\t{target}\n"
+
+
 def export_seq2seq(instructions: Iterable[Instruction], out: Path | str, *, vocabulary: str = DEFAULT_VOCABULARY,
                    fmt: str = "jsonl", inputs: Iterable[Path | str] = (), allow_empty: bool = False) -> ExportReport:
     """Write ``<split>.jsonl`` or ``<split>.tsv`` files; ``inputs`` and ``allow_empty`` go to the output guard."""
     if fmt not in FORMATS:
         raise InputError(f"unknown seq2seq file format {fmt!r}", fix=f"use one of {', '.join(FORMATS)}")
     report = ExportReport()
+    header = "id\tsource\ttarget\n" if fmt == "tsv" else ""
     with export_folder(out, FORMAT, report, inputs=inputs, allow_empty=allow_empty) as tmp:
-        handles: dict[str, object] = {}
-        try:
-            for ins in instructions:
-                if not ins.tasks:
-                    report.skipped.append((ins.id, "no tasks (unannotated)"))
-                    continue
-                if (why := span_outside(ins)) is not None:
-                    report.skipped.append((ins.id, why))
-                    continue
-                if fmt == "tsv" and any(c in ins.id for c in "\t\r\n"):
-                    report.skipped.append((ins.id, "id holds a tab or newline"))
-                    continue
-                try:
-                    source, target = pair_of(ins, vocabulary)
-                except ValueError as e:
-                    report.skipped.append((ins.id, str(e)))
-                    continue
-                key = split_stem(ins.split)
-                fh = handles.get(key)
-                if fh is None:
-                    fh = handles[key] = open(tmp / f"{key}.{fmt}", "w", encoding="utf-8", newline="\n")
-                    if fmt == "tsv":
-                        fh.write("id\tsource\ttarget\n")
-                if fmt == "jsonl":
-                    fh.write(json.dumps({"id": ins.id, "source": source, "target": target}, ensure_ascii=False) + "\n")
-                else:
-                    fh.write(f"{ins.id}\t{source}\t{target}\n")
-                report.written[key] += 1
-        finally:
-            for fh in handles.values():
-                fh.close()
+        with SplitWriter(tmp) as files:
+            for key, line in by_split(instructions, lambda ins: _line(ins, vocabulary, fmt), report):
+                files.write(f"{key}.{fmt}", line, header)
         write_info(tmp, FORMAT, report, DROPS, file_format=fmt, vocabulary=vocabulary)
     return report
 
