@@ -159,7 +159,11 @@ class AnnotatorApp(App):
 def run(corpus: Path, *, save_to: Path | None = None, annotator: str | None = None,
         keymap: dict[str, str] | None = None) -> AnnotatorState:
     """Open ``corpus`` (replaying its journal) and run the app until the user quits."""
-    state = AnnotatorState.open(corpus, save_to=save_to, annotator=annotator)
+    return run_state(AnnotatorState.open(corpus, save_to=save_to, annotator=annotator), keymap)
+
+
+def run_state(state: AnnotatorState, keymap: dict[str, str] | None = None) -> AnnotatorState:
+    """Run the app over an opened state until the user quits (the state is closed then)."""
     app = AnnotatorApp(state, keymap)
     try:
         app.run()

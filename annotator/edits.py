@@ -9,7 +9,10 @@ Elements of the task tree are addressed by paths: ``(task,)``, ``(task, argument
 
 from __future__ import annotations
 
+from tage_data.grounding import chunks
 from tage_data.model import Argument, GroundingLayer, Instruction, Modifier, Span, Task
+
+from . import versions
 
 Path = tuple[int, ...]
 
@@ -142,8 +145,6 @@ def ground(ins: Instruction, vocabulary: str, span: Span, label: str) -> Instruc
 
 def unground(ins: Instruction, vocabulary: str, token: int) -> Instruction | None:
     """Remove the chunk covering ``token`` (None when the token is not in a chunk)."""
-    from tage_data.grounding import chunks
-
     layer = ins.layer(vocabulary)
     if layer is None:
         return None
@@ -154,3 +155,52 @@ def unground(ins: Instruction, vocabulary: str, token: int) -> Instruction | Non
                 tags[i] = "O"
             return _with_layer(ins, layer.vocabulary, tags)
     return None
+
+
+# --- adjudication: taking an annotator's version (annotator.versions) --------------------------------------
+
+def take_version(ins: Instruction, name: str) -> Instruction:
+    """The whole version of ``name`` (its layers, status done, ``kept: name`` in the merge record): the
+    merge's own ``take_version``; a TageError when the merge kept no version of that name."""
+    return versions.whole_version(ins, name)
+
+
+def take_difference(ins: Instruction, row: versions.Difference, name: str) -> Instruction:
+    """What ``ins`` has on ``row`` replaced by ``name``'s side of it (nothing, when that version has nothing
+    there). A LookupError when the row's parent (a task or argument every version has) is no longer in ``ins``."""
+    side = row.sides[name]
+    if row.tier == "grounding":
+        vocabulary = row.parent[0]
+        tags = _layer_tags(ins, vocabulary)
+        for c in chunks(tags):
+            if versions.on_row(row, c):
+                tags[c.start:c.end + 1] = ["O"] * (c.end - c.start + 1)
+        for c in side:
+            tags[c.start:c.end + 1] = [f"B-{c.label}", *[f"I-{c.label}"] * (c.end - c.start)]
+            _repair_after(tags, c.end)
+        return _with_layer(ins, vocabulary, tags)
+    path = _parent_path(ins, row)
+    if path is None:
+        raise LookupError(f"{row.where} is no longer in the instruction")
+    found = versions.children(ins, row.tier, row.parent)
+    on = [k for k, e in enumerate(found) if versions.on_row(row, e)]
+    keep = [e for k, e in enumerate(found) if k not in on]
+    # where the replaced elements were; else in sentence order
+    at = on[0] if on else sum(1 for e in keep if e.span.start <= row.span[0])
+    new = (*keep[:at], *side, *keep[at:])
+    if not path:
+        return ins.model_copy(update={"tasks": new})
+    return _update(ins, path, **({"arguments": new} if len(path) == 1 else {"modifiers": new}))
+
+
+def _parent_path(ins: Instruction, row: versions.Difference) -> Path | None:
+    """The tree path of the row's parent in ``ins``: () for tasks, (task,) for arguments, (task, argument)."""
+    path: Path = ()
+    below: tuple = ins.tasks
+    for k in row.parent:
+        i = next((i for i, e in enumerate(below) if versions.key(e) == k), None)
+        if i is None:
+            return None
+        path += (i,)
+        below = getattr(below[i], "arguments", ())
+    return path

@@ -75,6 +75,11 @@ ACTIONS: tuple[KeyAction, ...] = (
     KeyAction("instruction.next", "n", "next", "next instruction", short="next"),
     KeyAction("instruction.previous", "p", "previous", "previous instruction", short="prev"),
     KeyAction("instruction.back", "escape", "back", "back to the list", show=False),
+    # adjudication: the instruction view of an instruction that a merge kept several versions of
+    KeyAction("adjudicate.next", "j", "difference(1)", "next difference between the versions", show=False),
+    KeyAction("adjudicate.previous", "k", "difference(-1)", "previous difference between the versions", show=False),
+    KeyAction("adjudicate.take", "o", "take", "take one annotator's version of the current difference", show=False),
+    KeyAction("adjudicate.take_whole", "w", "take_whole", "take one annotator's whole version of the instruction", show=False),
     # everywhere
     KeyAction("app.undo", "u", "undo", "undo", short="undo"),
     KeyAction("app.redo", "ctrl+r", "redo", "redo", show=False),
@@ -141,10 +146,10 @@ def conflicts(keys: dict[str, str]) -> list[tuple[str, str, str]]:
     """(key, binding id, binding id) for every key two bindings share where both are reachable: within a
     screen, or a screen's and the app's (the screen's would hide the app's)."""
     out = []
-    for scope in ("queue", "instruction"):
+    for scopes in (("queue.",), ("instruction.", "adjudicate.")):  # the bindings of one screen
         seen: dict[str, str] = {}
         for a in ACTIONS:
-            if not (a.id.startswith(scope + ".") or a.id.startswith("app.")):
+            if not a.id.startswith((*scopes, "app.")):
                 continue
             for k in (k.strip() for k in keys.get(a.id, a.keys).split(",")):
                 other = seen.get(k)
@@ -159,7 +164,7 @@ def effective_keys(overrides: dict[str, str]) -> dict[str, str]:
 
 
 def bindings(prefix: str):
-    """Textual bindings for one screen (``queue``, ``instruction``) or the app, with their ids."""
+    """Textual bindings of one group (``queue``, ``instruction``, ``adjudicate``) or the app, with their ids."""
     from textual.binding import Binding
 
     return [Binding(a.keys, a.action, a.short or a.description, show=a.show, id=a.id, tooltip=a.description)

@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+from tage_data.agreement.merge import Alternative
 from tage_data.checks import check_instruction
-from tage_data.errors import InputError
+from tage_data.errors import InputError, TageError
 from tage_data.findings import Finding
 from tage_data.inventory import DEFAULT_VOCABULARY, Inventory, load_inventory
 from tage_data.model import Instruction, Span, Status
@@ -29,6 +30,7 @@ from . import edits, saving
 from .filters import Filter, problem_matches
 from .journal import Journal, Replay
 from .store import CorpusStore, journal_path
+from .versions import Difference, differences, marks, recorded, versions_of
 
 __all__ = ["AnnotatorState", "Change", "Filter", "problem_matches"]
 
@@ -58,6 +60,7 @@ class AnnotatorState:
 
     # the queue
     view: list[int] | range = field(default_factory=list)
+    order: list[int] | None = None  # the queue's order when it is not the corpus's (adjudication: disputes first)
     filter: Filter = field(default_factory=Filter)
     row: int = 0  # position in ``view``
     # the open instruction
@@ -67,6 +70,7 @@ class AnnotatorState:
     element: int = -1  # index into edits.elements(instruction); -1 = none
     vocabulary: str = DEFAULT_VOCABULARY
     grounding_mode: bool = False  # x works on the grounding chunk under the cursor, not the task tree
+    difference: int = 0  # adjudication: the current row of annotator.versions.differences
     # history
     undo_stack: list[Change] = field(default_factory=list)
     redo_stack: list[Change] = field(default_factory=list)
@@ -81,6 +85,8 @@ class AnnotatorState:
     _lock: int | None = None
     _listeners: list[Listener] = field(default_factory=list)
     _findings: dict[int, list[Finding]] = field(default_factory=dict)
+    _rank: dict[int, int] = field(default_factory=dict)  # instruction -> its place in ``order``
+    _versions: tuple[int, list[Alternative], list[Difference], dict] | None = None  # of one instruction
 
     def __repr__(self) -> str:
         return f"AnnotatorState({self.store!r}, current={self.current}, row={self.row})"
@@ -158,6 +164,46 @@ class AnnotatorState:
     def instruction(self) -> Instruction | None:
         return None if self.current is None else self.store.get(self.current)
 
+    # --- adjudication: each annotator's version of the open instruction (a merged corpus's disputes) -----------
+
+    def _adjudication(self) -> tuple:
+        # the versions never change (edits leave the merge record's alternatives alone): read once per instruction
+        if self.current is None:
+            return None, [], [], {}
+        if self._versions is None or self._versions[0] != self.current:
+            alternatives = versions_of(self.instruction)
+            self._versions = (self.current, alternatives, differences(alternatives),
+                              marks(alternatives) if alternatives else {})
+        return self._versions
+
+    @property
+    def versions(self) -> list[Alternative]:
+        """Every annotator's version of the open instruction ([] unless a merge kept several)."""
+        return self._adjudication()[1]
+
+    @property
+    def differences(self) -> list[Difference]:
+        """The rows where the versions differ (annotator.versions)."""
+        return self._adjudication()[2]
+
+    @property
+    def version_marks(self) -> dict:
+        """Which versions have each element of the task tree (annotator.versions.marks)."""
+        return self._adjudication()[3]
+
+    def order_queue(self, first: list[int]) -> None:
+        """Put ``first`` at the top of the queue, the rest after in corpus order (``--adjudicate``: the
+        disagreements first). Filters keep this order."""
+        top = set(first)
+        self.order = [*first, *(i for i in range(len(self.store)) if i not in top)]
+        self._rank = {i: r for r, i in enumerate(self.order)}
+        self.view, self.row = self.order, 0
+        self._notify("view")
+
+    def _place(self, index: int) -> int:
+        """Where ``index`` comes in the queue's order."""
+        return self._rank[index] if self.order is not None else index
+
     def findings(self, index: int) -> list[Finding]:
         f = self._findings.get(index)
         if f is None:
@@ -207,7 +253,7 @@ class AnnotatorState:
         """Show ``view``; the cursor stays on the instruction it was on (or the next one the view holds)."""
         at = self.view[self.row] if self.view and 0 <= self.row < len(self.view) else 0
         self.filter, self.view = flt, view
-        self.row = min(bisect_left(view, at), max(len(view) - 1, 0)) if view else 0
+        self.row = min(bisect_left(view, self._place(at), key=self._place), max(len(view) - 1, 0)) if view else 0
         self._notify("view")
 
     def matches(self, i: int, flt: Filter) -> bool:
@@ -228,14 +274,15 @@ class AnnotatorState:
     def compute_view(self, flt: Filter, cancelled: Callable[[], bool] = lambda: False,
                      progress: Callable[[int, int], None] | None = None) -> list[int] | range | None:
         """The positions that pass ``flt`` (None when ``cancelled``); ``progress(done, of)`` now and then."""
+        queue = self.order if self.order is not None else range(len(self.store))
         if flt.empty:
-            return range(len(self.store))
+            return queue
         candidates: set[int] | None = None
         for pattern in flt.byte_patterns():
             found = self.store.raw_matches(pattern)
             if found is not None:
                 candidates = found if candidates is None else candidates & found
-        order = range(len(self.store)) if candidates is None else sorted(candidates | set(self.store.overlay))
+        order = queue if candidates is None else sorted(candidates | set(self.store.overlay), key=self._place)
         out = []
         for k, i in enumerate(order):
             if k % 2048 == 0:
@@ -256,7 +303,7 @@ class AnnotatorState:
 
     def open_instruction(self, index: int) -> None:
         self.current = index
-        self.cursor, self.anchor, self.element = 0, None, -1
+        self.cursor, self.anchor, self.element, self.difference = 0, None, -1, 0
         ins = self.store.get(index)
         if ins.grounding and not ins.layer(self.vocabulary):
             self.vocabulary = ins.grounding[0].vocabulary
@@ -274,7 +321,7 @@ class AnnotatorState:
             return False
         if self.current is not None and self.row < len(self.view) and self.view[self.row] != self.current:
             # the open instruction left the view (filter changed): continue from the nearest row
-            self.row = min(range(len(self.view)), key=lambda r: abs(self.view[r] - self.current))
+            self.row = min(range(len(self.view)), key=lambda r: abs(self._place(self.view[r]) - self._place(self.current)))
         r = self.row + delta
         if not 0 <= r < len(self.view):
             self.say("no more instructions in this direction")
@@ -323,6 +370,7 @@ class AnnotatorState:
         if record and new.status is Status.todo:
             new = new.model_copy(update={"status": Status.in_progress})
         new = new.model_copy(update={"annotator": self.annotator, "updated_at": self.now()})
+        new = recorded(new)  # a disputed instruction: whose version each element now is
         try:
             self.journal.append(index, new, label)  # durable before anything shows it
         except OSError as e:
@@ -410,6 +458,39 @@ class AnnotatorState:
         span = self.selection
         self.apply(edits.respan(self._require(), path, span), f"set span to {span}", path=path)
         return True
+
+    def move_difference(self, delta: int) -> bool:
+        rows = self.differences
+        if not rows:
+            self.say("no differences between the versions here" if self.versions else
+                     "this instruction has one version: nothing to adjudicate")
+            return False
+        self.difference = max(0, min(len(rows) - 1, self.difference + delta))
+        self._notify("cursor")
+        return True
+
+    def take_version(self, name: str) -> bool:
+        """The whole instruction as ``name`` annotated it (status done; the record says whose it is)."""
+        try:
+            new = edits.take_version(self._require(), name)
+        except TageError as e:
+            self.say(f"{e.message} ({e.fix})" if e.fix else e.message)
+            return False
+        return self.apply(new, f"take the version of {name}")
+
+    def take_difference(self, name: str) -> bool:
+        """The current difference (row) as ``name`` has it; the rest of the instruction stays."""
+        rows = self.differences
+        if not rows:
+            return self.move_difference(0)
+        row = rows[min(self.difference, len(rows) - 1)]
+        try:
+            new = edits.take_difference(self._require(), row, name)
+        except LookupError as e:
+            self.say(f"cannot take {name}'s version: {e.args[0]} (take a whole version, w, or edit)")
+            return False
+        return self.apply(new, f"take the {row.tier} of {name}" + (f" ({row.where})" if row.where else ""),
+                          path=self.element_path)
 
     def toggle_grounding_mode(self) -> None:
         self.grounding_mode = not self.grounding_mode

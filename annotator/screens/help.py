@@ -16,7 +16,8 @@ from .. import guidelines
 from ..keys import ACTIONS, display_key
 from .base import KeyReady
 
-GROUPS = {"queue": "Queue (list of instructions)", "instruction": "Instruction view", "app": "Everywhere"}
+GROUPS = {"queue": "Queue (list of instructions)", "instruction": "Instruction view",
+          "adjudicate": "Adjudication (instruction view: several annotators' versions)", "app": "Everywhere"}
 
 
 class HelpScreen(KeyReady, ModalScreen[None]):

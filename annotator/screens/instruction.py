@@ -14,11 +14,13 @@ from tage_data.model import Span, Status
 
 from ..keys import bindings
 from ..state import AnnotatorState
+from ..versions import describe_side
 from ..widgets.neighbours import Neighbours
 from ..widgets.problems import ProblemsPanel
 from ..widgets.progress import MessageLine, ProgressLine
 from ..widgets.task_tree import TaskTree
 from ..widgets.tokens import TokenView
+from ..widgets.versions import VersionsPanel
 from .base import KeyReady
 from .confirm import ConfirmScreen
 from .note import PromptScreen
@@ -30,7 +32,7 @@ def plural(n: int, what: str) -> str:
 
 
 class InstructionScreen(KeyReady, Screen):
-    BINDINGS = bindings("instruction")
+    BINDINGS = bindings("instruction") + bindings("adjudicate")
 
     def __init__(self, state: AnnotatorState):
         super().__init__()
@@ -41,6 +43,7 @@ class InstructionScreen(KeyReady, Screen):
         yield ProgressLine(self.state, id="progress")
         yield Neighbours(self.state, id="neighbours")
         yield TokenView(self.state, id="tokens")
+        yield VersionsPanel(self.state, id="versions")
         with Horizontal(id="instruction-body"):
             with Vertical(id="tree-box"):
                 yield TaskTree(self.state, id="tree")
@@ -275,3 +278,41 @@ class InstructionScreen(KeyReady, Screen):
 
     def action_move_task(self, delta: int) -> None:
         self.state.move_task(delta)
+
+    # --- adjudication: several annotators' versions (annotator.versions) ------------------------------
+
+    def _one_version(self, key: str) -> bool:
+        if self.state.versions:
+            return False
+        self.refuse("this instruction has one version: nothing to adjudicate (tage annotate --adjudicate merges "
+                    "the copies of several annotators)", key)
+        return True
+
+    def action_difference(self, delta: int) -> None:
+        self.state.move_difference(delta)
+
+    def action_take(self) -> None:
+        """Pick whose side of the current difference to take (``1 ana``: the digit or the name chooses)."""
+        st = self.state
+        if self._one_version("o"):
+            return
+        rows = st.differences
+        if not rows:
+            self.refuse("no differences to take element by element: take a whole version (w)", "o")
+            return
+        row = rows[min(st.difference, len(rows) - 1)]
+        choices = [Choice(f"{k} {name}", describe_side(row, name)) for k, name in enumerate(row.sides, 1)]
+        where = f" of {row.where}" if row.where else ""
+        self._pick(f"take whose {row.tier}{where}?", choices, lambda c: st.take_difference(c.split(" ", 1)[1]),
+                   guidelines=False)
+
+    def action_take_whole(self) -> None:
+        from tage_data.codecs.spanstring import write_span_string
+
+        st = self.state
+        if self._one_version("w"):
+            return
+        choices = [Choice(f"{k} {a.name}", write_span_string(a.instruction.tasks) or "(no tasks)")
+                   for k, a in enumerate(st.versions, 1)]
+        self._pick("take whose whole version of the instruction?", choices,
+                   lambda c: st.take_version(c.split(" ", 1)[1]), guidelines=False)

@@ -20,6 +20,7 @@ from tage_data.model import Instruction, Span
 
 from .. import edits
 from ..state import AnnotatorState
+from ..versions import key
 from .state_view import StateView
 
 _WHERE = re.compile(r"^task (\d+)(?: \([^)]*\))?(?:, argument (\d+))?")
@@ -96,6 +97,8 @@ class TaskTree(StateView):
         current = st.element_path
         focus = edits.element(ins, current).span if current is not None else None
         layer = ins.layer(st.vocabulary)
+        # adjudication: which versions have each element (what all have is unmarked; what none has is new)
+        held = st.version_marks if st.versions else None
         for n, path in enumerate(edits.elements(ins)):
             el = edits.element(ins, path)
             depth = len(path) - 1
@@ -111,6 +114,12 @@ class TaskTree(StateView):
                     line.append(f"  ({ins.tokens[p]!r} {p} points here)", "dim italic")
             if focus is not None and path != current and el.span == focus:
                 line.append("  ≡ shared", "bold blue")
+            if held is not None:
+                names = held.get(tuple(key(edits.element(ins, path[:k])) for k in range(1, len(path) + 1)))
+                if names is None:
+                    line.append("  ◆ new", "bold yellow")
+                elif len(names) < len(st.versions):
+                    line.append(f"  ◆ {','.join(names)}", "bold magenta")
             for f in by_path.get(path, ()):
                 line.append(f"  {'✘' if f.severity == 'error' else '⚠'} {f.code}", "red" if f.severity == "error" else "yellow")
             if path == current:

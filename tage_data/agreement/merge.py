@@ -141,6 +141,11 @@ def merge_grounding(versions: Sequence[Instruction], keep: Callable[[int], bool]
     return tuple(out)
 
 
+def same_annotation(a: Instruction, b: Instruction) -> bool:
+    """Whether two copies of an instruction hold the same annotation (what a merge compares)."""
+    return _content(a) == _content(b)
+
+
 def _content(ins: Instruction) -> tuple:
     """What two copies must share to agree, order-blind: the task tree and each layer's chunks."""
     def key(e) -> tuple:
@@ -270,10 +275,12 @@ def alternatives_of(ins: Instruction) -> list[Alternative]:
     """Every copy a merge kept for this instruction, as a whole instruction each (empty when they agreed)."""
     record = merge_record(ins) or {}
     out = []
-    base = ins.model_dump(exclude={"provenance", *_ALTERNATIVE_FIELDS})
+    base = ins.model_dump(mode="json", exclude={"provenance", *_ALTERNATIVE_FIELDS})
     for alt in record.get("alternatives", ()):
         fields = {k: v for k, v in alt.items() if k != "name"}
-        out.append(Alternative(alt["name"], Instruction.model_validate({**base, "provenance": ins.provenance, **fields})))
+        # the record is JSON (updated_at an ISO string, which the strict Instruction takes only from JSON)
+        copy = Instruction.model_validate_json(json.dumps({**base, **fields}))
+        out.append(Alternative(alt["name"], copy.model_copy(update={"provenance": ins.provenance})))
     return out
 
 
@@ -305,6 +312,6 @@ def take_version(ins: Instruction, name: str) -> Instruction:
                                   "provenance": ins.provenance.model_copy(update={"extra": extra})})
 
 
-__all__ = ["Alternative", "MERGE_KEY", "MergeSummary", "Strategy", "alternatives_of", "merge_corpora",
+__all__ = ["Alternative", "MERGE_KEY", "MergeSummary", "Strategy", "alternatives_of", "merge_corpora", "same_annotation",
            "merge_grounding", "merge_instruction", "merge_record", "merge_tasks", "parse_strategy", "support",
            "take_version"]
