@@ -95,6 +95,14 @@ def _tree(ins, layer=None):
     def score(x: dict) -> str:
         return f" [dim]{x['score']:.2f}[/]" if "score" in x else ""
 
+    def chunk_score(a: dict) -> str:
+        """The grounding's own score: the chunk's, which the instruction's confidence may be (the lowest)."""
+        start, end = a["span"]
+        for c in d.get("chunks", ()):
+            if c["label"] == a["grounding"] and start <= c["span"][0] and c["span"][1] <= end:
+                return score(c)
+        return ""
+
     head = f"[bold]{escape(ins.text)}[/]"
     if "confidence" in d:
         head += f" [dim](confidence {d['confidence']:.2f}{'' if d['calibrated'] else ', not calibrated'})[/]"
@@ -104,5 +112,6 @@ def _tree(ins, layer=None):
     for t in d["tasks"]:
         node = root.add(f"[cyan]{t['type']}[/] {escape(t['phrase'])!r}{score(t)}")
         for a in t["arguments"]:
-            node.add(f"[green]{a['type']}[/] {escape(a['phrase'])!r} [dim]→ {a['grounding']}[/]{score(a)}")
+            node.add(f"[green]{a['type']}[/] {escape(a['phrase'])!r}{score(a)} [dim]→ {a['grounding']}[/]"
+                     f"{chunk_score(a)}")
     return root
