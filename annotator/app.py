@@ -20,6 +20,7 @@ from .screens.help import GuidelinesScreen, HelpScreen
 from .screens.instruction import InstructionScreen
 from .screens.queue import QueueScreen
 from .state import AnnotatorState, describe_save
+from .suggester import Suggester
 
 
 class AnnotatorApp(App):
@@ -28,9 +29,11 @@ class AnnotatorApp(App):
     ENABLE_COMMAND_PALETTE = False
     BINDINGS = bindings("app")
 
-    def __init__(self, state: AnnotatorState, keymap: dict[str, str] | None = None):
+    def __init__(self, state: AnnotatorState, keymap: dict[str, str] | None = None,
+                 suggester: Suggester | None = None):
         super().__init__()
         self.state = state
+        self.suggester = suggester  # --model: suggestions for an opened instruction that has none
         self.keymap_overrides = dict(keymap or {})
         self.key_router = KeyRouter(self, super().on_event)
         self._quitting = False
@@ -59,12 +62,36 @@ class AnnotatorApp(App):
             self.set_keymap(self.keymap_overrides)
         self.run_worker(self.key_router.run(), group="keys", name="keys")
         self.push_screen(QueueScreen(self.state))
+        if self.suggester is not None:
+            self.state.subscribe(self._opened)
         if self.state.message:
             self.notify(self.state.message, title="journal", timeout=10)
 
     def show_instruction(self) -> None:
         if not isinstance(self.screen, InstructionScreen):
             self.push_screen(InstructionScreen(self.state))
+
+    # --- suggestions on the fly (--model) --------------------------------------------------------------
+
+    def _opened(self, what: str) -> None:
+        st, sg = self.state, self.suggester
+        if what != "open" or st.current is None or not sg.wanted(st.current, st.instruction):
+            return
+        index, ins = st.current, st.instruction
+        sg.asked.add(index)
+        st.say(f"{sg.name} is suggesting… (keep working)")
+        self.run_worker(lambda: self._suggest(index, ins), thread=True, group="suggest", name="suggest",
+                        exit_on_error=False)
+
+    def _suggest(self, index: int, ins) -> None:
+        """In the worker thread: the model's layer, handed to the state on the UI thread."""
+        try:
+            layer = self.suggester(ins)
+        except Exception as e:  # a model that fails leaves the annotator working without suggestions
+            text = e.message if isinstance(e, TageError) else f"{type(e).__name__}: {e}"
+            self.call_from_thread(self.state.say, f"no suggestions from {self.suggester.name}: {text}")
+            return
+        self.call_from_thread(self.state.add_suggestions, index, layer)
 
     def discard_typeahead(self, after: str) -> None:
         """A command was refused: keys typed after it were meant for a picker that did not open."""
@@ -157,14 +184,15 @@ class AnnotatorApp(App):
 
 
 def run(corpus: Path, *, save_to: Path | None = None, annotator: str | None = None,
-        keymap: dict[str, str] | None = None) -> AnnotatorState:
+        keymap: dict[str, str] | None = None, suggester: Suggester | None = None) -> AnnotatorState:
     """Open ``corpus`` (replaying its journal) and run the app until the user quits."""
-    return run_state(AnnotatorState.open(corpus, save_to=save_to, annotator=annotator), keymap)
+    return run_state(AnnotatorState.open(corpus, save_to=save_to, annotator=annotator), keymap, suggester)
 
 
-def run_state(state: AnnotatorState, keymap: dict[str, str] | None = None) -> AnnotatorState:
+def run_state(state: AnnotatorState, keymap: dict[str, str] | None = None,
+              suggester: Suggester | None = None) -> AnnotatorState:
     """Run the app over an opened state until the user quits (the state is closed then)."""
-    app = AnnotatorApp(state, keymap)
+    app = AnnotatorApp(state, keymap, suggester)
     try:
         app.run()
     finally:

@@ -24,6 +24,7 @@ def annotate(
     output: Annotated[Path | None, output_option("With --adjudicate: the merged corpus to write and annotate.")] = None,
     strategy: Annotated[str | None, typer.Option(help="With --adjudicate: what the merge proposes where the copies differ (agreed, majority, prefer=NAME; see tage merge).")] = None,
     names: Annotated[str | None, typer.Option(help="With --adjudicate: the copies' names, comma-separated (default: the annotator each queue was assigned to, else the folder name).")] = None,
+    model: Annotated[Path | None, typer.Option("--model", help="A trained model folder: an opened instruction without suggestions gets this model's, made in the background (needs the model extra).")] = None,
 ) -> None:
     """Label instructions in a keyboard-first terminal UI. Every change is journaled before it shows, so a
     crash loses at most the keystroke in flight; q saves and quits."""
@@ -35,15 +36,20 @@ def annotate(
     from annotator.keys import load_keymap
 
     keymap = load_keymap(keys)
+    suggester = None
+    if model is not None:
+        from annotator.suggester import Suggester, check_model_dir, model_suggest
+
+        suggester = Suggester(model_suggest(check_model_dir(model)), name="/".join(model.resolve().parts[-2:]))
     if adjudicate:
         from annotator.adjudicate import open_adjudication
 
         opened, said = open_adjudication(corpus, output, strategy=strategy or "agreed", names=comma_list(names),
                                          annotator=annotator)
         msg.good(said)
-        state = run_state(opened, keymap)
+        state = run_state(opened, keymap, suggester)
     else:
-        state = run(corpus[0], save_to=save_to, annotator=annotator, keymap=keymap)
+        state = run(corpus[0], save_to=save_to, annotator=annotator, keymap=keymap, suggester=suggester)
     if state.store.dirty:
         msg.warn(f"unsaved changes are kept in the journal {state.journal.path}; they come back when you reopen")
     elif state.last_save is None:

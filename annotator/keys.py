@@ -4,7 +4,7 @@ Every binding has an id (``queue.down``, ``instruction.task`` ...). A key file o
 
     # ~/.config/tage/annotator-keys.toml (or pass --keys FILE; JSON works too)
     "instruction.task" = "T"
-    "instruction.argument" = "A,ctrl+a"
+    "instruction.argument" = "a,ctrl+a"
 
 The app hands the merged mapping to Textual's keymap, so the screens' bindings and the help screen agree.
 """
@@ -66,7 +66,9 @@ ACTIONS: tuple[KeyAction, ...] = (
     KeyAction("instruction.vocabulary", "v", "vocabulary", "switch grounding layer (vocabulary)", show=False),
     KeyAction("instruction.edit", "e", "edit", "change the type of the current element", short="retype"),
     KeyAction("instruction.boundaries", "b", "boundaries", "set the current element's span to the selection", short="span"),
-    KeyAction("instruction.delete", "x", "delete", "delete the current element (grounding chunk under the cursor if none)", short="del"),
+    KeyAction("instruction.delete", "x", "delete", "delete the current element (grounding chunk under the cursor if none); on a suggestion: reject it", short="del"),
+    KeyAction("instruction.accept", "y", "accept", "accept the suggestion chosen in the tree (up/down)", show=False),
+    KeyAction("instruction.accept_all", "A", "accept_all", "accept every open suggestion of the instruction", show=False),
     KeyAction("instruction.task_up", "left_square_bracket", "move_task(-1)", "move the current task earlier", show=False),
     KeyAction("instruction.task_down", "right_square_bracket", "move_task(1)", "move the current task later", show=False),
     KeyAction("instruction.done", "d", "done", "mark the instruction done and go to the next", short="done"),

@@ -8,6 +8,7 @@ shown survives a crash.
 
 from __future__ import annotations
 
+import dataclasses
 import getpass
 import json
 import os
@@ -25,6 +26,7 @@ from tage_data.errors import InputError, TageError
 from tage_data.findings import Finding
 from tage_data.inventory import DEFAULT_VOCABULARY, Inventory, load_inventory
 from tage_data.model import Instruction, Span, Status
+from tage_data import suggestions as suggested
 
 from . import edits, saving
 from .filters import Filter, problem_matches
@@ -238,6 +240,23 @@ class AnnotatorState:
         return paths[self.element] if 0 <= self.element < len(paths) else None
 
     @property
+    def pending(self) -> list[suggested.Ref]:
+        """The open instruction's suggestions still open (tage_data.suggestions.pending), in display order:
+        the tree's selectable rows are its elements, then these."""
+        ins = self.instruction
+        return suggested.pending(ins) if ins is not None else []
+
+    @property
+    def selected_suggestion(self) -> suggested.Ref | None:
+        """The suggestion the tree's cursor is on (None when it is on an element, or nowhere)."""
+        ins = self.instruction
+        if ins is None or self.element < 0:
+            return None
+        k = self.element - len(edits.elements(ins))
+        refs = self.pending if k >= 0 else []
+        return refs[k] if 0 <= k < len(refs) else None
+
+    @property
     def current_task(self) -> int | None:
         p = self.element_path
         return None if p is None else p[0]
@@ -252,8 +271,12 @@ class AnnotatorState:
     def set_view(self, flt: Filter, view: list[int] | range) -> None:
         """Show ``view``; the cursor stays on the instruction it was on (or the next one the view holds)."""
         at = self.view[self.row] if self.view and 0 <= self.row < len(self.view) else 0
+        newly_sorted = flt.sort is not None and flt.sort != self.filter.sort
         self.filter, self.view = flt, view
-        self.row = min(bisect_left(view, self._place(at), key=self._place), max(len(view) - 1, 0)) if view else 0
+        if flt.sort and view:  # not in queue order, so no bisecting; a new order starts at its top (most uncertain)
+            self.row = 0 if newly_sorted or at not in view else view.index(at)
+        else:
+            self.row = min(bisect_left(view, self._place(at), key=self._place), max(len(view) - 1, 0)) if view else 0
         self._notify("view")
 
     def matches(self, i: int, flt: Filter) -> bool:
@@ -269,7 +292,17 @@ class AnnotatorState:
             return False
         if flt.problem and not problem_matches(self.findings(i), flt.problem):
             return False
+        if flt.confidence and not flt.confidence_matches(ins.suggestions.score if ins.suggestions else None):
+            return False
         return True
+
+    def _uncertainty_order(self, view: list[int]) -> list[int]:
+        """``view`` by the suggestion layer's score, lowest first; instructions without one last; ties in
+        queue order (sort:confidence)."""
+        def score(i: int) -> float:
+            layer = self.store.get(i).suggestions
+            return layer.score if layer is not None else 2.0
+        return sorted(view, key=lambda i: (score(i), self._place(i)))
 
     def compute_view(self, flt: Filter, cancelled: Callable[[], bool] = lambda: False,
                      progress: Callable[[int, int], None] | None = None) -> list[int] | range | None:
@@ -292,6 +325,10 @@ class AnnotatorState:
                     progress(k, len(order))
             if self.matches(i, flt):
                 out.append(i)
+        if flt.sort == "confidence":
+            if cancelled():
+                return None
+            out = self._uncertainty_order(out)
         return out
 
     def move_row(self, delta: int) -> None:
@@ -349,13 +386,14 @@ class AnnotatorState:
         ins = self.instruction
         if ins is None:
             return
-        n = len(edits.elements(ins))
+        n = len(edits.elements(ins)) + len(suggested.pending(ins))
         self.element = -1 if n == 0 else max(0, min(n - 1, self.element + delta))
         self._notify("cursor")
 
     def _select_path(self, ins: Instruction, path: edits.Path | None) -> None:
         paths = edits.elements(ins)
-        self.element = paths.index(path) if path in paths else min(self.element, len(paths) - 1)
+        rows = len(paths) + len(suggested.pending(ins))  # the tree's rows: elements, then suggestions
+        self.element = paths.index(path) if path in paths else min(self.element, rows - 1)
 
     # --- editing -------------------------------------------------------------------------------------
 
@@ -497,7 +535,88 @@ class AnnotatorState:
         self.say(f"grounding mode {'on' if self.grounding_mode else 'off'} ({self.vocabulary})")
         self._notify("cursor")
 
+    # --- suggestions (tage_data.suggestions): accepting turns one into a normal element ------------------
+
+    def _suggestion_label(self, ref: suggested.Ref) -> str:
+        el = suggested.element(self._require(), ref)
+        what = f"grounding {el.label}" if ref.chunk is not None else ("argument " if ref.argument is not None else "task ") + el.type
+        return f"{what} {el.span.start}-{el.span.end}"
+
+    def accept_suggestion(self) -> bool:
+        """Accept the suggestion the tree's cursor is on; the cursor goes to the next open one."""
+        ref = self.selected_suggestion
+        if ref is None:
+            self.say("no suggestion chosen: move to one with up/down (A accepts them all)")
+            return False
+        ins = self._require()
+        at = self.element - len(edits.elements(ins))
+        new = suggested.accept(ins, ref)
+        if not self.apply(new, f"accept suggested {self._suggestion_label(ref)}", path=None):
+            return False
+        self._select_suggestion(at)
+        return True
+
+    def accept_all_suggestions(self) -> bool:
+        ins = self._require()
+        n = len(suggested.pending(ins))
+        if n == 0:
+            self.say("no open suggestions here" if ins.suggestions is not None else
+                     "this instruction has no suggestions (tage preannotate, or tage annotate --model)")
+            return False
+        return self.apply(suggested.accept_all(ins), f"accept {_count(n, 'suggestion')}", path=self.element_path)
+
+    def reject_suggestion(self) -> bool:
+        ref = self.selected_suggestion
+        if ref is None:
+            return False
+        ins = self._require()
+        at = self.element - len(edits.elements(ins))
+        label = f"reject suggested {self._suggestion_label(ref)}"
+        if not self.apply(suggested.reject(ins, ref), label, path=None):
+            return False
+        self._select_suggestion(at)
+        return True
+
+    def add_suggestions(self, index: int, layer: suggested.SuggestionLayer) -> bool:
+        """A model's layer for instruction ``index``, made while it was open (``tage annotate --model``).
+        Journaled, but not an edit: it changes neither who edited the instruction nor its status, is not
+        undone by u, and the undo and redo records of the instruction get it too (undo must not take it away).
+        False when the instruction got a layer meanwhile."""
+        before = self.store.get(index)
+        if before.suggestions is not None:
+            return False
+        new = suggested.with_suggestions(before, layer)
+        try:
+            self.journal.append(index, new, f"suggestions from {layer.model.name}")
+        except OSError as e:
+            self.say(f"suggestions not kept: cannot write the journal {self.journal.path}: {e.strerror}")
+            return False
+        self._put(index, before, new)
+
+        def carrying(c: Change) -> Change:
+            if c.index != index:
+                return c
+            b = c.before if c.before.suggestions is not None else suggested.with_suggestions(c.before, layer)
+            a = c.after if c.after.suggestions is not None else suggested.with_suggestions(c.after, layer)
+            return dataclasses.replace(c, before=b, after=a)
+
+        self.undo_stack[:] = [carrying(c) for c in self.undo_stack]
+        self.redo_stack[:] = [carrying(c) for c in self.redo_stack]
+        n = len(suggested.pending(new))
+        self.message = f"{layer.model.name} suggests {_count(n, 'element')} (confidence {layer.score:.2f}): y, A, x"
+        self._notify("edit")
+        return True
+
+    def _select_suggestion(self, k: int) -> None:
+        """The tree's cursor on the k-th open suggestion (the last when fewer are left; else the last row)."""
+        ins = self._require()
+        paths, refs = edits.elements(ins), suggested.pending(ins)
+        self.element = len(paths) + min(k, len(refs) - 1) if refs else len(paths) - 1
+        self._notify("cursor")
+
     def delete(self) -> bool:
+        if not self.grounding_mode and self.selected_suggestion is not None:
+            return self.reject_suggestion()  # x on a suggestion rejects it
         ins = self._require()
         path = None if self.grounding_mode else self.element_path
         if path is not None:
@@ -600,8 +719,7 @@ class AnnotatorState:
             return
         self._put(index, before, ins)
         # the element chosen when the edit was made, so that the next a or m goes where it went then
-        paths = edits.elements(ins)
-        self.element = paths.index(path) if path in paths else min(self.element, len(paths) - 1)
+        self._select_path(ins, path)
         self.message = label
         self._notify("edit")
 

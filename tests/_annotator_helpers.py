@@ -122,3 +122,18 @@ async def burst(pilot, *keys: str) -> None:
         ev.set_sender(app)
         app._driver.send_message(ev)
     await settle(app)
+
+
+def with_suggestions(i: int = 7, text: str = "put the red mug on the shelf", score: float = 0.5) -> Instruction:
+    """A todo instruction carrying a model's suggestions: a Placing task with two arguments (Theme 0.7, Goal
+    ``score``) and a grounding chunk (shelf 0.9); the layer's confidence is the lowest of them."""
+    from tage_data.suggestions import (SuggestedArgument, SuggestedChunk, SuggestedTask, SuggestionLayer,
+                                       SuggestionModel, layer_score)
+
+    tasks = (SuggestedTask(span=Span(start=0, end=0), type="Placing", score=0.9, arguments=(
+        SuggestedArgument(span=Span(start=2, end=3), type="Theme", score=0.7),
+        SuggestedArgument(span=Span(start=6, end=6), type="Goal", score=score))),)
+    found = (SuggestedChunk(span=Span(start=6, end=6), label="shelf", score=0.9),)
+    layer = SuggestionLayer(model=SuggestionModel(name="toy-model", sha256="0" * 64), score=layer_score(tasks, found),
+                            vocabulary="tage-release@1", tasks=tasks, chunks=found)
+    return plain(i, text, suggestions=layer)

@@ -15,11 +15,15 @@ from tage_data.agreement.merge import MERGE_KEY, alternatives_of, merge_instruct
 from tage_data.corpus import write_corpus
 from tage_data.model import Argument, GroundingLayer, Modifier, Span, Status, Task
 
+pytest.importorskip("textual")  # the app and its screens are built on Textual
+
 from _annotator_helpers import files_state, make_corpus, plain, press, saved, sync
 from annotator.app import AnnotatorApp
 from annotator.screens.instruction import InstructionScreen
 from annotator.screens.picker import PickerScreen
 from annotator.state import AnnotatorState
+
+pytestmark = pytest.mark.extra("annotator")
 
 SIZE = (110, 32)
 VOCAB = "tage-release@1"

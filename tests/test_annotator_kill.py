@@ -27,6 +27,8 @@ from tage_data.model import Instruction, tokenize
 
 from _annotator_helpers import SENTENCES, plain
 
+pytestmark = pytest.mark.extra("annotator")
+
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER = ROOT / "tests" / "annotator_kill_driver.py"
 

@@ -9,6 +9,8 @@ import pytest
 
 from tage_data.model import Span, Status
 
+pytest.importorskip("textual")  # the app and its screens are built on Textual
+
 from _annotator_helpers import annotated, make_corpus, press, saved, sync
 from annotator.app import AnnotatorApp
 from annotator.screens.confirm import ConfirmScreen
@@ -16,6 +18,8 @@ from annotator.screens.help import HelpScreen
 from annotator.screens.instruction import InstructionScreen
 from annotator.screens.picker import PickerScreen
 from annotator.state import AnnotatorState
+
+pytestmark = pytest.mark.extra("annotator")
 
 SIZE = (110, 32)
 

@@ -14,6 +14,8 @@ from tage_data.model import Span, Status
 
 from _annotator_helpers import make_corpus, saved
 
+pytestmark = pytest.mark.extra("annotator")
+
 pexpect = pytest.importorskip("pexpect")
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,6 +10,8 @@ import pytest
 from tage_data.errors import InputError
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Task, tokenize
 
+pytest.importorskip("textual")  # the app and its screens are built on Textual
+
 from _annotator_helpers import annotated, make_corpus, plain, press, sync
 from annotator.app import AnnotatorApp
 from annotator.fuzzy import rank
@@ -18,6 +20,8 @@ from annotator.screens.confirm import ConfirmScreen
 from annotator.screens.picker import PickerScreen
 from annotator.state import AnnotatorState, Filter
 from annotator.widgets.queue_list import QueueList
+
+pytestmark = pytest.mark.extra("annotator")
 
 SIZE = (110, 32)
 

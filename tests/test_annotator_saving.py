@@ -12,12 +12,16 @@ import pytest
 from tage_data.corpus import read_instructions, read_manifest, write_corpus
 from tage_data.model import Instruction, Status, tokenize
 
+pytest.importorskip("textual")  # the app and its screens are built on Textual
+
 from _annotator_helpers import SENTENCES, annotated, files_state, make_corpus, plain, press, saved, settle, sync
 from annotator import saving
 from annotator.app import AnnotatorApp
 from annotator.journal import Journal
 from annotator.state import AnnotatorState
 from annotator.store import journal_path
+
+pytestmark = pytest.mark.extra("annotator")
 
 SIZE = (100, 30)
 

@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import pytest
 
+pytest.importorskip("textual")  # the app and its screens are built on Textual
+
 from _annotator_helpers import annotated, make_corpus
 from annotator.app import AnnotatorApp
 from annotator.state import AnnotatorState
+
+pytestmark = pytest.mark.extra("annotator")
 
 SIZE = (100, 30)
 
@@ -51,5 +55,19 @@ def test_instruction_screen_at_60x20_keeps_the_current_element_in_view(snap_comp
     state = AnnotatorState.open("corpus", annotator="snap", clock=lambda: 0.0)
     try:
         assert snap_compare(AnnotatorApp(state), press=["j"] * 5 + ["enter"] + ["down"] * 10, terminal_size=(60, 20))
+    finally:
+        state.close()
+
+
+def test_instruction_screen_with_suggestions(snap_compare, tmp_path, monkeypatch):
+    # a model's suggestions below the tree (dim italic, ?, scores) and as a row under the tokens; the Placing
+    # task accepted (y), the cursor on the next suggestion
+    from _annotator_helpers import with_suggestions
+
+    monkeypatch.chdir(tmp_path)
+    make_corpus(tmp_path / "corpus", [with_suggestions()])
+    state = AnnotatorState.open("corpus", annotator="snap", clock=lambda: 0.0)
+    try:
+        assert snap_compare(AnnotatorApp(state), press=["j"] * 5 + ["enter", "down", "y"], terminal_size=SIZE)
     finally:
         state.close()

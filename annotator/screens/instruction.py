@@ -276,6 +276,12 @@ class InstructionScreen(KeyReady, Screen):
     def action_delete(self) -> None:
         self.state.delete()
 
+    def action_accept(self) -> None:
+        self.state.accept_suggestion()
+
+    def action_accept_all(self) -> None:
+        self.state.accept_all_suggestions()
+
     def action_move_task(self, delta: int) -> None:
         self.state.move_task(delta)
 

@@ -100,6 +100,9 @@ class QueueList(ScrollView, can_focus=True):
         ]
         if tasks:
             head.append(Segment(f"  [{tasks}]", Style(color="cyan", dim=True)))
+        if ins.suggestions is not None:  # the model's confidence: what sort:confidence and confidence: read
+            low = ins.suggestions.score < 0.6
+            head.append(Segment(f"  ?{ins.suggestions.score:.2f}", Style(color="red" if low else None, dim=not low, italic=True)))
         strip = Strip(head)
         base = self.get_component_rich_style("queue-list--cursor") if row == self.state.row else self.rich_style
         return strip.apply_style(base).crop_extend(0, width, base)

@@ -14,6 +14,7 @@ import re
 from rich.text import Text
 from textual.geometry import Region
 
+from tage_data import suggestions as suggested
 from tage_data.findings import Finding
 from tage_data.grounding import grounding_of
 from tage_data.model import Instruction, Span
@@ -88,8 +89,12 @@ class TaskTree(StateView):
         self.current_line = None
         if ins is None:
             return out
+        refs = st.pending
         if not ins.tasks:
             out.append("no tasks yet: select the task words (shift+←/→, f) and press t", "dim")
+            if refs:
+                out.append("\n")
+                self._suggestions(out, ins, refs, 0, 1)
             return out
         by_path: dict[tuple[int, ...], list[Finding]] = {}
         for f in st.findings(st.current):
@@ -130,7 +135,40 @@ class TaskTree(StateView):
                 line = Text("  ").append_text(line)
             out.append_text(line)
             out.append("\n")
+        if refs:
+            self._suggestions(out, ins, refs, len(edits.elements(ins)), len(edits.elements(ins)))
         return out
+
+    def _suggestions(self, out: Text, ins: Instruction, refs: list, first_row: int, first_line: int) -> None:
+        """The open suggestions below the tree, dim italic and marked ``?`` with their score: they are not
+        annotations until accepted (y; A all; x rejects)."""
+        st = self.state
+        layer = ins.suggestions
+        out.append(f"  suggested by {layer.model.name} ({layer.score:.2f}): y accept · A all · x reject\n", "dim")
+        for k, ref in enumerate(refs):
+            el = suggested.element(ins, ref)
+            line = Text()
+            if ref.chunk is not None:
+                line.append("? ground ", "italic")
+                line.append(f"{ins.phrase(el.span)!r} {el.span.start}-{el.span.end} → {el.label}", "italic magenta")
+            elif ref.argument is None:
+                line.append(f"? {el.type}", "italic cyan")
+                line.append(f"  {el.span.start}-{el.span.end} {ins.phrase(el.span)!r}", "italic")
+            else:
+                task = layer.tasks[ref.task]
+                line.append(f"  ? {el.type}", "italic green")
+                line.append(f"  {el.span.start}-{el.span.end} {ins.phrase(el.span)!r} (of {task.type} "
+                            f"{task.span.start}-{task.span.end})", "italic")
+            line.append(f"  {el.score:.2f}", "bold red" if el.score < 0.6 else "dim")
+            line.stylize("dim")
+            if st.element == first_row + k:
+                line.stylize("reverse")
+                line = Text("▶ ").append_text(line)
+                self.current_line = first_line + 1 + k
+            else:
+                line = Text("  ").append_text(line)
+            out.append_text(line)
+            out.append("\n")
 
     @staticmethod
     def _branch(ins: Instruction, path: edits.Path) -> str:
