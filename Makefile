@@ -27,8 +27,10 @@ test: venv
 test-all: venv
 	$(PY) -m pytest -q -m ''
 
+# The self-contained benchmarks (they make their own data); the model, agreement, calibration and
+# pre-annotation ones take a model or corpora as arguments (see each docstring and benchmarks/RESULTS.md).
 bench: venv
-	for b in benchmarks/bench_*.py; do $(PY) $$b || exit 1; done
+	for b in validate split alfred_import annotator; do $(PY) benchmarks/bench_$$b.py || exit 1; done
 
 clean:
 	rm -rf $(VENV) demo-output .pytest_cache .hypothesis
