@@ -9,6 +9,7 @@ Elements of the task tree are addressed by paths: ``(task,)``, ``(task, argument
 
 from __future__ import annotations
 
+from tage_data.agreement import merge
 from tage_data.grounding import chunks
 from tage_data.model import Argument, GroundingLayer, Instruction, Modifier, Span, Task
 
@@ -162,7 +163,7 @@ def unground(ins: Instruction, vocabulary: str, token: int) -> Instruction | Non
 def take_version(ins: Instruction, name: str) -> Instruction:
     """The whole version of ``name`` (its layers, status done, ``kept: name`` in the merge record): the
     merge's own ``take_version``; a TageError when the merge kept no version of that name."""
-    return versions.whole_version(ins, name)
+    return merge.take_version(ins, name)
 
 
 def take_difference(ins: Instruction, row: versions.Difference, name: str) -> Instruction:

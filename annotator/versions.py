@@ -29,9 +29,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from tage_data.agreement.merge import MERGE_KEY, Alternative, alternatives_of, merge_record, support, take_version
-# the merge's own test of "these copies agree" (order-blind task tree and chunks); see the report: to be public
-from tage_data.agreement.merge import same_annotation
+# same_annotation: the merge's own test of "these copies agree" (order-blind task tree and chunks)
+from tage_data.agreement.merge import MERGE_KEY, Alternative, alternatives_of, merge_record, same_annotation, support
 from tage_data.grounding import Chunk, chunks
 from tage_data.model import Argument, Instruction, Modifier, Task
 
@@ -79,11 +78,6 @@ def _with_record(ins: Instruction, record: dict) -> Instruction:
 def versions_of(ins: Instruction) -> list[Alternative]:
     """Every annotator's version of ``ins`` kept by the merge, as whole instructions ([] when none)."""
     return alternatives_of(ins) if has_versions(ins) else []
-
-
-def whole_version(ins: Instruction, name: str) -> Instruction:
-    """``take_version``: ``ins`` resolved to the version of ``name`` (a TageError when there is none)."""
-    return take_version(ins, name)
 
 
 def phrase(tokens: Sequence[str], start: int, end: int) -> str:
@@ -209,10 +203,6 @@ def holders(row: Difference, ins: Instruction) -> list[str]:
     return [name for name, side in row.sides.items() if sorted(_full(e) for e in side) == mine]
 
 
-def content_equal(a: Instruction, b: Instruction) -> bool:
-    return same_annotation(a, b)
-
-
 def marks(alternatives: Sequence[Alternative]) -> dict[tuple[Key, ...], list[str]]:
     """For the task tree: (task key[, argument key[, modifier key]]) -> the versions that have that element,
     for every element some version has (an element of the tree found here with every name needs no mark, one
@@ -235,7 +225,7 @@ def recorded(ins: Instruction) -> Instruction:
     alternatives = versions_of(ins)
     decisions = [{"tier": r.tier, "where": r.where, "sides": {n: describe_side(r, n) for n in r.sides},
                   "kept": holders(r, ins)} for r in differences(alternatives)]
-    equal = [a.name for a in alternatives if content_equal(ins, a.instruction)]
+    equal = [a.name for a in alternatives if same_annotation(ins, a.instruction)]
     new = {**record, "decisions": decisions, "edited": not equal}
     if equal:
         new["kept"] = record["kept"] if record.get("kept") in equal else equal[0]

@@ -30,7 +30,7 @@ TITLES = {"task": "tasks", "argument": "arguments (in their task)", "grounding":
 
 def measure(model: Path, corpus: Path, split: str) -> dict:
     from tage_data.errors import InputError
-    from tage_data.suggestions import iter_suggested_records
+    from tage_data.corpus import iter_records
     from tage_model.calibration import KINDS, Temperatures, ece_table, observe, reliability, stack
     from tage_model.predict import Parser
 
@@ -38,7 +38,7 @@ def measure(model: Path, corpus: Path, split: str) -> dict:
     if parser.calibration is None:
         raise InputError("the model has no calibration.json", file=str(model),
                          fix=f"fit it on dev first: tage calibrate --model {model} --corpus {corpus}")
-    gold = [r.instruction for r in iter_suggested_records(corpus) if r.instruction.split == split]
+    gold = [r.instruction for r in iter_records(corpus) if r.instruction.split == split]
     if not gold:
         raise InputError(f"no instructions of split {split!r}", file=str(corpus), fix="check --split")
     s = stack(parser, observe(parser, gold))

@@ -58,9 +58,9 @@ def _strip_modifiers(ins):
 
 
 def _right(ins, gold) -> bool:
-    from tage_data.suggestions import accept_all, suggestions_of
+    from tage_data.suggestions import accept_all
 
-    layer = suggestions_of(ins)
+    layer = ins.suggestions
     if layer is None:
         return False
     got = accept_all(ins)
@@ -71,23 +71,24 @@ def _right(ins, gold) -> bool:
 def annotate(queue: Path, gold_file: Path, out: Path, take: int, order: str, seed: int) -> None:
     from tage_data.corpus import read_instructions, read_manifest, write_corpus
     from tage_data.model import Status
-    from tage_data.suggestions import iter_suggested_records, suggestions_of, with_suggestions
+    from tage_data.corpus import iter_records
+    from tage_data.suggestions import with_suggestions
 
     gold = {g.id: g for g in read_instructions(gold_file)}
-    items = [r.instruction for r in iter_suggested_records(queue)]
+    items = [r.instruction for r in iter_records(queue)]
     todo = [i for i, ins in enumerate(items) if ins.status is Status.todo and ins.id in gold]
     if order == "confidence":
-        todo.sort(key=lambda i: (suggestions_of(items[i]).score if suggestions_of(items[i]) else 0.0, i))
+        todo.sort(key=lambda i: (items[i].suggestions.score if items[i].suggestions else 0.0, i))
     else:
         random.Random(seed).shuffle(todo)
     chosen = todo[:take]
     right = sum(_right(items[i], gold[items[i].id]) for i in chosen)
-    scores = [suggestions_of(items[i]).score for i in chosen if suggestions_of(items[i])]
+    scores = [items[i].suggestions.score for i in chosen if items[i].suggestions]
     for i in chosen:
         g = gold[items[i].id]
         done = items[i].model_copy(update={"tasks": g.tasks, "grounding": g.grounding, "status": Status.done,
                                            "annotator": "simulated"})
-        items[i] = with_suggestions(done, suggestions_of(items[i]))
+        items[i] = with_suggestions(done, items[i].suggestions)
     m = read_manifest(queue)
     write_corpus(out, items, name=m.name, license=m.license, citation=m.citation)
     print(f"{out}: annotated the {len(chosen)} todo instructions of {'lowest score' if order == 'confidence' else 'a random draw'} "
@@ -97,11 +98,10 @@ def annotate(queue: Path, gold_file: Path, out: Path, take: int, order: str, see
 def _elements(todo, gold) -> dict[str, list[tuple[float, bool]]]:
     """(score, right) of every suggested task, argument and chunk (right as tage_model/calibration.py says)."""
     from tage_data.grounding import chunks
-    from tage_data.suggestions import suggestions_of
 
     out: dict[str, list[tuple[float, bool]]] = {"tasks": [], "arguments": [], "chunks": []}
     for ins in todo:
-        layer, g = suggestions_of(ins), gold[ins.id]
+        layer, g = ins.suggestions, gold[ins.id]
         if layer is None:
             continue
         tasks = {}
@@ -120,12 +120,12 @@ def _elements(todo, gold) -> dict[str, list[tuple[float, bool]]]:
 def report(queue: Path, gold_file: Path) -> None:
     from tage_data.corpus import read_instructions
     from tage_data.model import Status
-    from tage_data.suggestions import iter_suggested_records, suggestions_of
+    from tage_data.corpus import iter_records
 
     gold = {g.id: g for g in read_instructions(gold_file)}
-    todo = [r.instruction for r in iter_suggested_records(queue)
+    todo = [r.instruction for r in iter_records(queue)
             if r.instruction.status is Status.todo and r.instruction.id in gold]
-    todo.sort(key=lambda ins: suggestions_of(ins).score if suggestions_of(ins) else 0.0)
+    todo.sort(key=lambda ins: ins.suggestions.score if ins.suggestions else 0.0)
     for kind, pairs in _elements(todo, gold).items():
         if pairs:
             right = sum(ok for _, ok in pairs)
@@ -134,7 +134,7 @@ def report(queue: Path, gold_file: Path) -> None:
     half = len(todo) // 2
     for name, part in (("all", todo), ("lowest-scored half", todo[:half]), ("highest-scored half", todo[half:])):
         right = sum(_right(ins, gold[ins.id]) for ins in part)
-        mean = sum(suggestions_of(i).score for i in part) / len(part) if part else 0.0
+        mean = sum(i.suggestions.score for i in part) / len(part) if part else 0.0
         print(f"{name}: {len(part)} todo instructions, mean score {mean:.3f}; "
               f"accept-all right for {right} ({right / len(part):.0%})" if part else f"{name}: none")
 

@@ -119,10 +119,6 @@ _LAYER = TypeAdapter(SuggestionLayer)
 
 
 # -- carrying the layer on an instruction --------------------------------------------------------------------
-def suggestions_of(ins) -> SuggestionLayer | None:
-    return ins.suggestions
-
-
 def with_suggestions(ins, layer: SuggestionLayer | None):
     """``ins`` carrying ``layer`` (None: without a layer)."""
     return ins.model_copy(update={"suggestions": layer})
@@ -162,7 +158,7 @@ class Ref:
 
 
 def _layer(ins) -> SuggestionLayer:
-    layer = suggestions_of(ins)
+    layer = ins.suggestions
     if layer is None:
         raise LookupError(f"instruction {ins.id} has no suggestions")
     return layer
@@ -291,7 +287,7 @@ def accept(ins, ref: Ref):
 
 def pending(ins) -> list[Ref]:
     """The suggestions still open, in display order: each task, then its arguments; then the chunks."""
-    layer = suggestions_of(ins)
+    layer = ins.suggestions
     if layer is None:
         return []
     out: list[Ref] = []
@@ -309,7 +305,7 @@ def pending(ins) -> list[Ref]:
 def accept_all(ins):
     """Every open suggestion accepted; the layer's vocabulary also gets its grounding layer (all ``O`` where no
     chunk is suggested: the model's tagging says there is no object there)."""
-    layer = suggestions_of(ins)
+    layer = ins.suggestions
     if layer is None:
         return ins
     for ref in pending(ins):
@@ -353,7 +349,7 @@ def check_suggestions(ins, inv, vocab_loader: Callable | None = None) -> list[Fi
     (default :func:`tage_data.inventory.find_vocabulary`)."""
     from .inventory import find_vocabulary
 
-    layer = suggestions_of(ins)
+    layer = ins.suggestions
     if layer is None:
         return []
     vocab_loader = vocab_loader or find_vocabulary

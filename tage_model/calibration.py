@@ -73,11 +73,6 @@ def batch_scores(d: Distributions, t: Temperatures) -> BatchScores:
     return BatchScores(task, argument, token_log_probs(d.grounding, t.grounding))
 
 
-def chunk_log_confidence(tokens: torch.Tensor, tag_ids: list[int], start: int, end: int) -> float:
-    """log of the product of the chunk's token tag probabilities; ``tokens`` (N,K) of one example."""
-    return float(sum(tokens[i, tag_ids[i]] for i in range(start, end + 1)))
-
-
 # -- the elements a parse shows ------------------------------------------------------------------------------
 def unique_arguments(args: list[tuple], rows: list[int] | None = None) -> list[tuple]:
     """A task's predicted arguments without repeats (the same span and type twice says nothing new), each with

@@ -33,7 +33,7 @@ from tage_data.corpus import CORPUS_OUTPUT, iter_records, load_manifest_or_none,
 from tage_data.errors import InputError
 from tage_data.model import Status
 from tage_data.output_guard import check_output
-from tage_data.suggestions import (SuggestionModel, dump_layer, load_layer, suggestions_of,
+from tage_data.suggestions import (SuggestionModel, dump_layer, load_layer,
                                    with_suggestions)
 
 from .distributed import barrier, setup
@@ -97,7 +97,7 @@ def _scan(corpus: Path, sha256: str, report: Report) -> list[Pending]:
             report.other_status += 1
             continue
         report.todo += 1
-        layer = suggestions_of(ins)
+        layer = ins.suggestions
         if layer is not None and layer.model.sha256 == sha256:
             report.already += 1
         elif not ins.tokens:

@@ -20,7 +20,7 @@ from test_model import SAMPLES, overfitted  # noqa: E402, F401  (the ten samples
 from tage_data.corpus import iter_records, read_manifest, write_corpus  # noqa: E402
 from tage_data.errors import InputError  # noqa: E402
 from tage_data.model import Instruction, Status  # noqa: E402
-from tage_data.suggestions import (SuggestionLayer, SuggestionModel, suggestions_of,  # noqa: E402
+from tage_data.suggestions import (SuggestionLayer, SuggestionModel,  # noqa: E402
                                    with_suggestions)
 from tage_model.checkpoint import weights_sha256  # noqa: E402
 from tage_model.predict import Parser  # noqa: E402
@@ -72,14 +72,14 @@ def test_only_todo_instructions_get_suggestions_and_a_rerun_skips_them(model_dir
     sha = weights_sha256(model_dir)
     parser = Parser.from_pretrained(model_dir)
     for i, ins in after.items():
-        layer = suggestions_of(ins)
+        layer = ins.suggestions
         if before[i].status is not Status.todo or i in ("q/01", "q/empty"):
             assert ins == before[i], i  # untouched, layer and all
             continue
         assert layer.model.sha256 == sha and layer.model.name == "tage-model:run/best"
         assert ins.tasks == before[i].tasks == () and ins.status is Status.todo  # suggestions are not annotations
         assert layer == parser.parse_scored([ins.text], [ins.id])[0][1]
-    assert suggestions_of(after["q/00"]).model.sha256 == sha  # the older model's layer was replaced
+    assert after["q/00"].suggestions.model.sha256 == sha  # the older model's layer was replaced
     manifest = read_manifest(tmp_path / "out")
     assert [f.path for f in manifest.files] == [f.path for f in read_manifest(queue).files]
     assert manifest.license == "CC0-1.0" and manifest.description == "a test queue" and manifest.name == "queue"
@@ -174,7 +174,7 @@ def test_two_processes_with_gloo_write_what_one_process_writes(model_dir, tmp_pa
     one_out, two_out = _read(tmp_path / "one"), _read(tmp_path / "two")
     assert list(one_out) == list(two_out)
     for i in one_out:  # the same elements; scores may differ in the last digit (other batches, other sums)
-        a, b = suggestions_of(one_out[i]), suggestions_of(two_out[i])
+        a, b = one_out[i].suggestions, two_out[i].suggestions
         assert (a is None) == (b is None), i
         if a is not None:
             assert [(t.span, t.type, [(x.span, x.type) for x in t.arguments]) for t in a.tasks] == \

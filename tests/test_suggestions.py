@@ -13,8 +13,7 @@ from tage_data.corpus import dump_instruction, iter_records, parse_line, write_c
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Status, Task
 from tage_data.suggestions import (Ref, SuggestedArgument, SuggestedChunk, SuggestedTask, SuggestionLayer,
                                    SuggestionModel, accept, accept_all, as_suggestions, check_suggestions, element,
-                                   pending, reject,
-                                   suggestions_of, with_suggestions, without_suggestions)
+                                   pending, reject, with_suggestions, without_suggestions)
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = SuggestionModel(name="tage-model:test/best", sha256="0123456789abcdef" * 4, calibrated=True)
@@ -66,7 +65,7 @@ def test_a_corpus_with_suggestions_is_written_and_read_back(tmp_path):
 @given(suggested())
 def test_without_suggestions_is_the_plain_instruction(ins):
     plain = without_suggestions(ins)
-    assert type(plain) is Instruction and suggestions_of(plain) is None
+    assert type(plain) is Instruction and plain.suggestions is None
     assert "suggestions" not in json.loads(dump_instruction(plain))
     assert plain.tasks == ins.tasks and plain.grounding == ins.grounding and plain.status == ins.status
 
@@ -83,7 +82,7 @@ def test_accepting_all_one_by_one_then_undoing_gives_back_the_instruction(ins, r
     for ref in refs:
         states.append(accept(states[-1], ref))
     assert pending(states[-1]) == []
-    assert suggestions_of(states[-1]) == suggestions_of(ins)  # accepting never changes the layer
+    assert states[-1].suggestions == ins.suggestions  # accepting never changes the layer
     while len(states) > 1:  # undo
         states.pop()
     assert dump_instruction(states[0]) == original and states[0] == ins
@@ -164,7 +163,7 @@ def test_rejecting_removes_exactly_that_suggestion(ins, data):
     ref = data.draw(st.sampled_from(refs))
     out = reject(ins, ref)
     assert out.tasks == ins.tasks and out.grounding == ins.grounding
-    before, after = suggestions_of(ins), suggestions_of(out)
+    before, after = ins.suggestions, out.suggestions
     if ref.chunk is not None:
         assert len(after.chunks) == len(before.chunks) - 1 and after.tasks == before.tasks
     elif ref.argument is None:

@@ -6,7 +6,9 @@ from __future__ import annotations
 
 from rich.text import Text
 
-from ..versions import Difference, content_equal, describe_side, holders
+from tage_data.agreement.merge import same_annotation
+
+from ..versions import Difference, describe_side, holders
 from .state_view import StateView
 
 WINDOW = 6  # rows shown at once, around the current one
@@ -58,7 +60,7 @@ class VersionsPanel(StateView):
         if not alternatives or ins is None:
             return out
         names = [a.name for a in alternatives]
-        now = [a.name for a in alternatives if content_equal(ins, a.instruction)]
+        now = [a.name for a in alternatives if same_annotation(ins, a.instruction)]
         out.append("versions ", "bold")
         out.append("  ".join(f"{k} {n}" for k, n in enumerate(names, 1)), "bold magenta")
         out.append(f" · now {'the version of ' + ', '.join(now) if now else 'nobody’s version as a whole'}")
