@@ -201,7 +201,7 @@ def save_in_process(corpus: Path) -> None:
     state.close()
 
 
-def save_in_pty(corpus: Path, keys: int, saves: int = 8) -> None:
+def save_in_pty(corpus: Path, keys: int, saves: int = 20) -> None:
     """Token-cursor latency while saves run in the background (the first one cuts the 45 MB file into
     shards, the others rewrite one shard), then quitting without changes."""
     import pexpect
@@ -290,6 +290,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=200_000)
     ap.add_argument("--keys", type=int, default=40)
+    ap.add_argument("--saves", type=int, default=20, help="saves typed in the pty, each followed by keys until it ends")
     ap.add_argument("--parts", default="open,keys,save", help="comma-separated: open, keys, save")
     ap.add_argument("--corpus", type=Path, help="open this corpus (copied first) instead of a generated one, "
                                                 "e.g. the ALFRED queue from `tage import alfred`")
@@ -330,7 +331,7 @@ def main() -> None:
             restore(corpus, pristine)
             save_in_process(corpus)
             restore(corpus, pristine)
-            save_in_pty(corpus, args.keys)
+            save_in_pty(corpus, args.keys, args.saves)
         print(f"(load average while measuring: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs)")
 
 

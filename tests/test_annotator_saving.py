@@ -287,3 +287,30 @@ def test_a_read_only_corpus_folder_is_saved_by_a_swap_and_stays_read_only(tmp_pa
     s.close()
     got = saved(corpus)
     assert [got[k].tasks[0].type for k in ("toy/000", "toy/002", "toy/004")] == ["Placing", "Motion", "Searching"]
+
+
+@sync
+async def test_a_covered_screen_draws_nothing_and_catches_up_when_uncovered(tmp_path):
+    """The queue under the instruction screen used to redraw its message line on ctrl+s; Textual forwards a
+    covered screen's repaints to the top one, so each ctrl+s repainted the whole terminal, twice, in the frame
+    of the next key (the p95 'key while a save runs' of benchmarks/bench_annotator.py)."""
+    from annotator.widgets.progress import MessageLine
+    from annotator.widgets.queue_list import QueueList
+
+    corpus = make_corpus(tmp_path / "corpus")
+    app = AnnotatorApp(AnnotatorState.open(corpus, annotator="ann1"))
+    async with app.run_test(size=SIZE) as pilot:
+        queue = app.screen
+        message, rows = queue.query_one("#message", MessageLine), queue.query_one(QueueList)
+        assert "·" in rows.render_line(0).text  # toy/000 is to do
+        await press(pilot, "enter", "ctrl+s")  # nothing to save yet: the instruction screen says so
+        assert "nothing to save" in app.screen.query_one("#message", MessageLine).render().plain
+        covered = message.render().plain
+        await press(pilot, "shift+right", "t")
+        await press(pilot, *"Picking", "enter")
+        await press(pilot, "d")  # done: the queue's first row changes
+        assert message.render().plain == covered  # the covered queue drew nothing
+        await press(pilot, "escape")
+        assert app.screen is queue
+        assert message.render().plain.strip() == app.state.message.strip()  # caught up on resume
+        assert "✔" in rows.render_line(0).text

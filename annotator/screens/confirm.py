@@ -9,10 +9,10 @@ from textual.containers import Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Static
 
-from .base import KeyReady
+from .base import AnnotatorScreen
 
 
-class ConfirmScreen(KeyReady, ModalScreen[bool]):
+class ConfirmScreen(AnnotatorScreen, ModalScreen[bool]):
     BINDINGS = [
         Binding("y,enter", "answer(True)", "yes"),
         Binding("n,escape", "answer(False)", "no"),

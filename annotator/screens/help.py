@@ -14,13 +14,13 @@ from textual.widgets import Static
 
 from .. import guidelines
 from ..keys import ACTIONS, display_key
-from .base import KeyReady
+from .base import AnnotatorScreen
 
 GROUPS = {"queue": "Queue (list of instructions)", "instruction": "Instruction view",
           "adjudicate": "Adjudication (instruction view: several annotators' versions)", "app": "Everywhere"}
 
 
-class HelpScreen(KeyReady, ModalScreen[None]):
+class HelpScreen(AnnotatorScreen, ModalScreen[None]):
     BINDINGS = [Binding("escape,q,question_mark", "close", "close")]
 
     def __init__(self, keys: dict[str, str]):
@@ -57,7 +57,7 @@ class HelpScreen(KeyReady, ModalScreen[None]):
         self.dismiss(None)
 
 
-class GuidelinesScreen(KeyReady, ModalScreen[None]):
+class GuidelinesScreen(AnnotatorScreen, ModalScreen[None]):
     BINDINGS = [Binding("escape,q", "close", "close")]
 
     def compose(self) -> ComposeResult:

@@ -21,7 +21,7 @@ from ..widgets.progress import MessageLine, ProgressLine
 from ..widgets.task_tree import TaskTree
 from ..widgets.tokens import TokenView
 from ..widgets.versions import VersionsPanel
-from .base import KeyReady
+from .base import AnnotatorScreen
 from .confirm import ConfirmScreen
 from .note import PromptScreen
 from .picker import Choice, PickerScreen
@@ -31,7 +31,7 @@ def plural(n: int, what: str) -> str:
     return f"{n} {what}" + ("" if n == 1 else "s")
 
 
-class InstructionScreen(KeyReady, Screen):
+class InstructionScreen(AnnotatorScreen, Screen):
     BINDINGS = bindings("instruction") + bindings("adjudicate")
 
     def __init__(self, state: AnnotatorState):

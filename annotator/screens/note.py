@@ -9,10 +9,10 @@ from textual.containers import Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Input, Static
 
-from .base import KeyReady
+from .base import AnnotatorScreen
 
 
-class PromptScreen(KeyReady, ModalScreen[str | None]):
+class PromptScreen(AnnotatorScreen, ModalScreen[str | None]):
     BINDINGS = [Binding("escape", "cancel", "cancel")]
 
     def __init__(self, title: str, value: str = "", hint: str = ""):

@@ -21,7 +21,7 @@ from textual.widgets.option_list import Option
 
 from .. import guidelines
 from ..fuzzy import rank
-from .base import KeyReady
+from .base import AnnotatorScreen
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,7 @@ class Choice:
     tag: str = ""  # why it is preferred, shown beside it ("usual", "current type", "already on this span")
 
 
-class PickerScreen(KeyReady, ModalScreen[str | None]):
+class PickerScreen(AnnotatorScreen, ModalScreen[str | None]):
     BINDINGS = [
         Binding("escape", "cancel", "cancel"),
         Binding("down", "move(1)", show=False),

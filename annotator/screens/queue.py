@@ -13,13 +13,13 @@ from ..keys import bindings
 from ..state import AnnotatorState, Filter
 from ..widgets.progress import MessageLine, ProgressLine
 from ..widgets.queue_list import QueueList
-from .base import KeyReady
+from .base import AnnotatorScreen
 
 # Up to this many instructions a filter that parses instructions runs at once; beyond, in a thread.
 SYNC_FILTER_LIMIT = 20_000
 
 
-class QueueScreen(KeyReady, Screen):
+class QueueScreen(AnnotatorScreen, Screen):
     BINDINGS = bindings("queue")
 
     def __init__(self, state: AnnotatorState):

@@ -15,13 +15,14 @@ from tage_data.errors import TageError
 from tage_data.model import Status
 
 from ..state import AnnotatorState
+from .state_view import ObservesState
 
 STATUS_MARK = {Status.todo: "·", Status.in_progress: "…", Status.done: "✔", Status.needs_review: "?"}
 STATUS_STYLE = {Status.todo: Style(dim=True), Status.in_progress: Style(color="yellow"),
                 Status.done: Style(color="green"), Status.needs_review: Style(color="magenta")}
 
 
-class QueueList(ScrollView, can_focus=True):
+class QueueList(ObservesState, ScrollView, can_focus=True):
     COMPONENT_CLASSES = {"queue-list--cursor"}
 
     def __init__(self, state: AnnotatorState, **kw):
@@ -32,11 +33,11 @@ class QueueList(ScrollView, can_focus=True):
         self.id_prefix, self.id_longest = common_id_prefix(state)
 
     def on_mount(self) -> None:
-        self.state.subscribe(self._changed)
+        self.observe()
         self._resize()
 
     def on_unmount(self) -> None:
-        self.state.unsubscribe(self._changed)
+        self.stop_observing()
 
     def _resize(self) -> None:
         self.virtual_size = Size(self.size.width, len(self.state.view))
