@@ -27,15 +27,15 @@ SHARED = ROOT / ".." / "shared"
 sys.path.insert(0, str(ROOT))
 
 
-def test_scores(run: Path, test: list, precision: str) -> dict:
-    """Strict and span-exact test scores of ``run/best`` with the encoder in ``precision``; predictions saved."""
+def test_scores(run: Path, test: list, precision: str, model: str = "best") -> dict:
+    """Strict and span-exact test scores of ``run/<model>`` with the encoder in ``precision``; predictions saved."""
     from tage_data.corpus import write_jsonl
     from tage_data.scoring import score_instructions
     from tage_model.predict import Parser
 
-    parser = Parser.from_pretrained(run / "best", precision=precision)
+    parser = Parser.from_pretrained(run / model, precision=precision)
     preds = parser.parse_instructions(test)
-    write_jsonl(run / f"test-predictions-{precision}.jsonl", preds)
+    write_jsonl(run / f"test-predictions-{precision}{'' if model == 'best' else '-' + model}.jsonl", preds)
     scores = score_instructions(test, preds).as_dict()
     return {**{k: scores[k] for k in ("precision", "recall", "f1", "precision_grounded", "recall_grounded",
                                        "f1_grounded")}, "span_exact": scores["span_exact"]}
@@ -70,6 +70,9 @@ def run_one(kind: str, seed: int, minutes: float, corpus: Path, out: Path, overr
     result["test_by_precision"] = by_precision
     result["test"] = {k: v for k, v in by_precision["float32"].items() if k != "span_exact"}
     result["test_span_exact"] = by_precision["float32"]["span_exact"]
+    if (run / "averaged").is_dir() and "test_averaged" not in result:  # train.average_last: the averaged weights
+        result["test_averaged"] = test_scores(run, test, "float32", "averaged")
+        result["dev_averaged"] = json.loads((run / "averaged" / "metrics.json").read_text())["dev"]
     (run / "result.json").write_text(json.dumps(result, indent=2) + "\n")
     return result
 
@@ -115,6 +118,10 @@ def main() -> None:
             print(f"{kind} seed {r['seed']}: test F1 {r['test']['f1']:.3f} / grounded {r['test']['f1_grounded']:.3f}"
                   f"  (dev {r['dev'].get('f1', 0):.3f} / {r['dev'].get('f1_grounded', 0):.3f}; {r['train_minutes']:.1f} min, "
                   f"{r['steps']} steps, {epochs} evaluations, best epoch {r['best_epoch']}, {r['stopped_because']})", flush=True)
+            if "test_averaged" in r:
+                ta, da = r["test_averaged"], r["dev_averaged"]
+                print(f"  averaged weights: test F1 {ta['f1']:.3f} / grounded {ta['f1_grounded']:.3f}  "
+                      f"(dev {da['f1']:.3f} / {da['f1_grounded']:.3f})", flush=True)
 
     print(f"\nmachine: {platform.platform()}, {platform.processor() or platform.machine()}")
     print(f"{'model':<6} {'metric':<22} {'without grounding':<28} {'with grounding':<28}")
@@ -134,6 +141,10 @@ def main() -> None:
             a = [r["test_by_precision"]["bfloat16"]["f1"] for r in rs]
             b = [r["test_by_precision"]["bfloat16"]["f1_grounded"] for r in rs]
             print(f"{kind:<6} {'f1, encoder bfloat16':<22} {spread(a):<28} {spread(b):<28}")
+        if all("test_averaged" in r for r in rs):
+            a = [r["test_averaged"]["f1"] for r in rs]
+            b = [r["test_averaged"]["f1_grounded"] for r in rs]
+            print(f"{kind:<6} {'f1, averaged weights':<22} {spread(a):<28} {spread(b):<28}")
         print(f"{kind:<6} {'train minutes':<22} {spread([r['train_minutes'] for r in rs])}")
         summary[kind] = row
     (args.out / "results.json").write_text(json.dumps({"runs": results, "summary": summary}, indent=2) + "\n")

@@ -65,6 +65,9 @@ class TrainConfig:
     epochs: int = 100
     patience: int = 20  # early stopping: epochs without a better dev score
     select_on: str = "f1"  # dev score that picks the best checkpoint: "f1" or "f1_grounded"
+    # Also write averaged/: the mean of the weights at the end of the last N epochs (0: not). It is evaluated on dev
+    # like the epochs, and does not change training or best/ (benchmarks/RESULTS.md weighs it against best/).
+    average_last: int = 0
     max_minutes: float | None = None  # stop after this wall time (checked after every step; a dev evaluation follows)
     max_steps: int | None = None  # stop after this many optimiser steps (tests, smoke runs)
     threads: int = 0  # torch CPU threads; 0: torch's default (one per core, or OMP_NUM_THREADS; 1 under torchrun)
@@ -139,6 +142,8 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         raise InputError(f"{dotted} must be one of {', '.join(CHOICES[dotted])}, not {value!r}", file=where)
     if dotted == "train.statuses":
         statuses_of(value, where)
+    if dotted == "train.average_last" and value < 0:
+        raise InputError(f"train.average_last must be 0 (off) or a number of epochs, not {value!r}", file=where)
     setattr(part, key, value)
 
 

@@ -166,8 +166,55 @@ class Steps:
     hidden: torch.Tensor  # (X,S,D)
 
 
-def _stack(outs: list[tuple]) -> Steps:
-    return Steps(*(torch.stack(parts, dim=1) for parts in zip(*outs)))
+@dataclass
+class DecoderRows:
+    """What each row of a decoder reads at every step (a task decoder's row is an instruction, an argument
+    decoder's a task): the prepared token states, the attention keys, and for arguments the task's hidden."""
+
+    prep: PreparedStates
+    keys: torch.Tensor  # (X,N,att)
+    task_hidden: torch.Tensor | None = None  # (X,D)
+
+    def select(self, keep) -> "DecoderRows":
+        return DecoderRows(self.prep.rows(keep), self.keys[keep],
+                           None if self.task_hidden is None else self.task_hidden[keep])
+
+
+def decode(step, rows: DecoderRows, carry: tuple, steps: int, greedy: bool) -> Steps:
+    """Run ``step(rows, carry) -> (carry, (start, end, type_logp, hidden))`` up to ``steps`` times.
+
+    Greedy decoding stops once every row has chosen EOS (type 0), and a row that has leaves the batch: its
+    later steps are never read (a row's tasks or arguments are the steps before its first EOS), and rows do not
+    interact, so the others compute exactly what they would with it. In a batch of 64 instructions most are
+    done a step or more before the longest one. The steps a row skipped read as EOS with zero scores."""
+    X = rows.keys.size(0)
+    live = None  # the rows still decoding, as indices into the X rows; None: all of them
+    outs = []  # per step: (live, start, end, type_logp, hidden)
+    for _ in range(steps):
+        carry, out = step(rows, carry)
+        outs.append((live, *out))
+        if greedy:
+            going = out[2].argmax(-1) != 0  # (X',): not EOS
+            if not bool(going.any()):
+                break
+            if not bool(going.all()):
+                keep = going.nonzero().squeeze(1)
+                live = keep if live is None else live[keep]
+                rows, carry = rows.select(keep), tuple(c[keep] for c in carry)
+    if all(o[0] is None for o in outs):
+        return Steps(*(torch.stack(parts, dim=1) for parts in zip(*(o[1:] for o in outs))))
+    _, start, end, type_logp, hidden = outs[0]  # the first step has every row: it gives the shapes
+    S = len(outs)
+    full = Steps(start.new_zeros(X, S, start.size(-1)), end.new_zeros(X, S, end.size(-1)),
+                 type_logp.new_full((X, S, type_logp.size(-1)), NEG), hidden.new_zeros(X, S, hidden.size(-1)))
+    full.type[:, :, 0] = 0.0  # log p(EOS) = 0 where a row no longer decodes
+    for s, (index, *parts) in enumerate(outs):
+        for whole, part in zip((full.start, full.end, full.type, full.hidden), parts):
+            if index is None:
+                whole[:, s] = part
+            else:
+                whole[index, s] = part
+    return full
 
 
 def best_spans(start, end, mask):
@@ -213,46 +260,35 @@ class TagE(nn.Module):
 
     def decode_tasks(self, h, mask, steps: int, greedy: bool = False) -> Steps:
         B, D = h.size(0), self.cfg.hidden
-        state = (h.new_zeros(B, D), h.new_zeros(B, D))
-        previous = h.new_zeros(B, self.task_spans.out_dim)  # Σ b_j so far (b_0 = 0)
-        keys = self.task_attention.key(h)  # (B,N,att)
-        prep = self.task_spans.prepare(h, mask)
-        done = torch.zeros(B, dtype=torch.bool, device=h.device)
-        outs = []
-        for _ in range(steps):
-            context = self.task_attention(state[0], keys, h, mask)  # (B,H)
-            state = self.task_cell(torch.cat([context, previous], dim=-1), state)  # (B,D) x2
-            start, end, type_logp, vec = self.task_spans(prep, state[0])
-            previous = previous + vec
-            outs.append((start, end, type_logp, state[0]))
-            if greedy:
-                done = done | (type_logp.argmax(-1) == 0)
-                if bool(done.all()):
-                    break
-        return _stack(outs)
+        rows = DecoderRows(self.task_spans.prepare(h, mask), self.task_attention.key(h))  # keys (B,N,att)
+        carry = (h.new_zeros(B, D), h.new_zeros(B, D), h.new_zeros(B, self.task_spans.out_dim))  # Σ b_j: b_0 = 0
+
+        def step(rows: DecoderRows, carry):
+            hidden, cell, previous = carry
+            context = self.task_attention(hidden, rows.keys, rows.prep.states, rows.prep.mask)  # (X,H)
+            hidden, cell = self.task_cell(torch.cat([context, previous], dim=-1), (hidden, cell))  # (X,D) x2
+            start, end, type_logp, vec = self.task_spans(rows.prep, hidden)
+            return (hidden, cell, previous + vec), (start, end, type_logp, hidden)
+
+        return decode(step, rows, carry, steps, greedy)
 
     def decode_arguments(self, states, mask, rows, task_hidden, steps: int, greedy: bool = False) -> Steps:
         # states (B,N,I): token states of the instructions; rows (M,): each task's instruction; task_hidden (M,D)
         M, D = rows.numel(), self.cfg.hidden
-        state = (states.new_zeros(M, D), states.new_zeros(M, D))
-        previous = states.new_zeros(M, self.arg_spans.out_dim)  # Σ c_jk so far
         # Per instruction, not per task: the projections are shared by all tasks of one instruction.
-        keys = self.arg_attention.key(states)[rows]  # (M,N,att)
-        prep = self.arg_spans.prepare(states, mask).rows(rows)
-        states, mask = prep.states, prep.mask  # (M,N,I), (M,N)
-        done = torch.zeros(M, dtype=torch.bool, device=states.device)
-        outs = []
-        for _ in range(steps):
-            context = self.arg_attention(torch.cat([state[0], task_hidden], dim=-1), keys, states, mask)
-            state = self.arg_cell(torch.cat([task_hidden, context, previous], dim=-1), state)
-            start, end, type_logp, vec = self.arg_spans(prep, state[0])
-            previous = previous + vec
-            outs.append((start, end, type_logp, state[0]))
-            if greedy:
-                done = done | (type_logp.argmax(-1) == 0)
-                if bool(done.all()):
-                    break
-        return _stack(outs)
+        decoder_rows = DecoderRows(self.arg_spans.prepare(states, mask).rows(rows),
+                                   self.arg_attention.key(states)[rows], task_hidden)  # keys (M,N,att)
+        carry = (states.new_zeros(M, D), states.new_zeros(M, D), states.new_zeros(M, self.arg_spans.out_dim))
+
+        def step(rows: DecoderRows, carry):
+            hidden, cell, previous = carry  # previous: Σ c_jk so far
+            context = self.arg_attention(torch.cat([hidden, rows.task_hidden], dim=-1), rows.keys,
+                                         rows.prep.states, rows.prep.mask)
+            hidden, cell = self.arg_cell(torch.cat([rows.task_hidden, context, previous], dim=-1), (hidden, cell))
+            start, end, type_logp, vec = self.arg_spans(rows.prep, hidden)
+            return (hidden, cell, previous + vec), (start, end, type_logp, hidden)
+
+        return decode(step, decoder_rows, carry, steps, greedy)
 
     # -- training ----------------------------------------------------------------------------------------
     def forward(self, batch: Batch) -> dict[str, torch.Tensor]:

@@ -49,6 +49,7 @@ class TrainResult:
     minutes: float
     stopped_because: str
     calibration: object = None  # tage_model.calibration.Calibration of best/, when it was fitted
+    averaged_dev: dict | None = None  # the dev scores of averaged/ (train.average_last), when it was written
 
 
 def seed_everything(seed: int) -> None:
@@ -147,6 +148,7 @@ def train(cfg: Config, log=None) -> TrainResult:
     opt = _optimizer(model, cfg)
     base_lrs = [g["lr"] for g in opt.param_groups]
     state = {"epoch": 0, "batch": 0, "step": 0, "best": -1.0, "best_epoch": -1, "bad_epochs": 0, "history": []}
+    average: dict[str, torch.Tensor] = {}  # train.average_last: the sum of the end-of-epoch weights so far
 
     last = out / "last"
     if (last / "trainer.json").exists():
@@ -161,6 +163,8 @@ def train(cfg: Config, log=None) -> TrainResult:
         state = json.loads((last / "trainer.json").read_text(encoding="utf-8"))
         rng = load_file(str(last / "rng.safetensors"))
         torch.set_rng_state(rng["torch"])
+        if (last / AVERAGE_FILE).exists():
+            average = load_file(str(last / AVERAGE_FILE))
         log(f"resuming from {last}: epoch {state['epoch'] + 1}, batch {state['batch']}, step {state['step']}")
     else:
         if t.init_from:  # every rank: DDP checks that all start from the same weights
@@ -180,6 +184,8 @@ def train(cfg: Config, log=None) -> TrainResult:
         def training_state(folder: Path) -> None:
             _save_optimizer(folder / "optimizer.safetensors", opt)
             save_file({"torch": torch.get_rng_state()}, str(folder / "rng.safetensors"))
+            if average:
+                save_file(average, str(folder / AVERAGE_FILE))
             (folder / "trainer.json").write_text(json.dumps(state, indent=2) + "\n", encoding="utf-8")
 
         save_model(last, model, cfg, labels, tokenizer, extra=training_state)
@@ -240,6 +246,8 @@ def train(cfg: Config, log=None) -> TrainResult:
                                            f"(grounded {scores['f1_grounded']:.3f})  best {state['best']:.3f}")
                 if finished_epoch:
                     state["epoch"], state["batch"] = epoch + 1, 0
+                    if t.average_last and epoch + 1 > t.epochs - t.average_last:
+                        add_weights(average, model)
                 save_last()
                 write_json(out / "history.json", {"history": state["history"]})
                 line = (f"epoch {epoch + 1}: step {state['step']}, loss {entry['loss']:.3f}, dev F1 {scores['f1']:.4f} "
@@ -256,7 +264,7 @@ def train(cfg: Config, log=None) -> TrainResult:
                 break
     minutes = (time.monotonic() - start_time) / 60
     best_dev: dict = {}
-    calibration = None
+    calibration = averaged_dev = None
     if main:
         best_entry = max(state["history"], key=lambda e: e["dev"][t.select_on]) if state["history"] else {}
         best_dev = best_entry.get("dev", {})
@@ -264,9 +272,37 @@ def train(cfg: Config, log=None) -> TrainResult:
             f"{state['best']:.4f}; model in {out / 'best'}")
         if t.calibrate and cfg.model.kind == "tage" and (out / "best").is_dir():
             calibration = calibrate_folder(out / "best", dev_gold, corpus=t.corpus, split=t.dev_split, log=log)
+        if average and stopped == "epochs":  # a run stopped early may be resumed: its average is not complete
+            averaged_dev = save_averaged(out / "averaged", model, average, cfg, labels, tokenizer, dev_gold, log)
     if world > 1:
         dist.barrier()
-    return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped, calibration)
+    return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped, calibration,
+                       averaged_dev)
+
+
+AVERAGE_FILE = "average.safetensors"  # in last/: the running sum behind averaged/, so that a resumed run keeps it
+
+
+def add_weights(total: dict[str, torch.Tensor], model) -> None:
+    """Add the model's floating-point weights to ``total`` (and count the addition under ``"__count__"``)."""
+    for name, value in model.state_dict().items():
+        if value.is_floating_point():
+            v = value.detach().to("cpu", torch.float32)
+            total[name] = total[name] + v if name in total else v.clone()
+    total["__count__"] = total.get("__count__", torch.zeros(1)) + 1
+
+
+def save_averaged(folder: Path, model, total: dict[str, torch.Tensor], cfg, labels, tokenizer, dev_gold, log) -> dict:
+    """Save the mean of the summed weights as a model folder; returns its dev scores (also in its metrics)."""
+    n = float(total["__count__"])
+    state = model.state_dict()
+    mean = {k: (total[k] / n).to(state[k].dtype) if k in total else v for k, v in state.items()}
+    model.load_state_dict(mean)
+    scores = _summary(evaluate_model(model, tokenizer, cfg, labels, dev_gold))
+    save_model(folder, model, cfg, labels, tokenizer, metrics={"averaged_epochs": int(n), "dev": scores})
+    log(f"averaged the last {int(n)} epochs: dev F1 {scores['f1']:.4f} (grounded {scores['f1_grounded']:.4f}); "
+        f"model in {folder}")
+    return scores
 
 
 def calibrate_folder(folder: Path, gold, *, corpus: str, split: str | None, log=None):

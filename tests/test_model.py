@@ -181,6 +181,30 @@ def test_training_is_deterministic_and_resumes_exactly(tmp_path):
     assert json.loads((tmp_path / "b" / "config.json").read_text())["train"]["seed"] == 13
 
 
+def test_averaged_weights_are_the_mean_of_the_last_epochs_and_survive_a_resume(tmp_path):
+    from safetensors.torch import load_file
+
+    from tage_model.train import train
+
+    corpus = _corpus(tmp_path)
+    common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.calibrate=false"]
+    two = train(tiny_config(*common, "train.epochs=2", f"train.out={tmp_path / 'a'}"))  # the same first two epochs
+    per_epoch = two.steps // 2
+    b = [*common, "train.epochs=3", "train.average_last=2", f"train.out={tmp_path / 'b'}"]
+    train(tiny_config(*b, f"train.max_steps={2 * per_epoch + 1}"))  # stopped in epoch 3: the sum holds epoch 2
+    assert not (tmp_path / "b" / "averaged").exists()
+    r = train(tiny_config(*b))  # resumed to the end
+    assert r.averaged_dev is not None and set(r.averaged_dev) >= {"f1", "f1_grounded"}
+    w2, w3 = load_file(str(tmp_path / "a/last/model.safetensors")), load_file(str(tmp_path / "b/last/model.safetensors"))
+    avg = load_file(str(tmp_path / "b/averaged/model.safetensors"))
+    floats = [k for k in avg if avg[k].is_floating_point()]
+    assert floats and any(not torch.equal(w2[k], w3[k]) for k in floats)  # the two epochs differ
+    for k in floats:
+        torch.testing.assert_close(avg[k], (w2[k] + w3[k]) / 2, rtol=1e-5, atol=1e-6)
+    metrics = json.loads((tmp_path / "b" / "averaged" / "metrics.json").read_text())
+    assert metrics["averaged_epochs"] == 2
+
+
 def _cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     env = {"PYTHONPATH": str(ROOT), "HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin", "COLUMNS": "200"}
     return subprocess.run([sys.executable, "-m", "tage_data.cli", *args], capture_output=True, text=True,
@@ -244,6 +268,8 @@ def test_config_file_overrides_and_errors(tmp_path):
         load_config(None, ["train.batch_size=big"])
     with pytest.raises(InputError, match="train.schedule must be one of constant, linear, not 'cosine'"):
         load_config(None, ["train.schedule=cosine"])
+    with pytest.raises(InputError, match="train.average_last must be 0"):
+        load_config(None, ["train.average_last=-2"])
     bad = tmp_path / "c.toml"
     bad.write_text("[train\nlr=1")
     with pytest.raises(InputError, match="not valid TOML"):
@@ -409,6 +435,30 @@ def test_every_element_of_a_parse_has_a_score(overfitted):
     assert all(a.score <= t.score for _, layer in pairs for t in layer.tasks for a in t.arguments)
     # a parse with scores is the same parse
     assert [p.tasks for p in parser.parse_many([s.text for s in SAMPLES])] == [ins.tasks for ins, _ in pairs]
+
+
+def test_rows_that_finish_early_leave_the_batch_and_the_others_parse_as_alone(overfitted, monkeypatch):
+    """Greedy decoding drops a row from the batch once it has chosen EOS (tage_model.model.decode): the rows
+    left must parse, with the same scores, as each instruction parsed on its own."""
+    from tage_model import model as tage
+
+    parser = Parser.from_pretrained(overfitted)
+    texts, ids = [s.text for s in SAMPLES], [s.id for s in SAMPLES]
+    kept = []
+    select = tage.DecoderRows.select
+    monkeypatch.setattr(tage.DecoderRows, "select", lambda self, keep: kept.append(len(keep)) or select(self, keep))
+    together = parser.parse_scored(texts, ids)
+    assert kept, "no row left the batch early: the test would not test it"
+    monkeypatch.undo()
+    for (ins, layer), text, i in zip(together, texts, ids):
+        [(alone, alone_layer)] = parser.parse_scored([text], [i])
+        assert ins.tasks == alone.tasks and ins.grounding == alone.grounding, text
+
+        def scores(lay):
+            return [t.score for t in lay.tasks] + [a.score for t in lay.tasks for a in t.arguments] + \
+                [c.score for c in lay.chunks]
+
+        assert scores(layer) == pytest.approx(scores(alone_layer), abs=1e-5), text
 
 
 def _synthetic(temperature: float, n: int = 4000, seed: int = 0):

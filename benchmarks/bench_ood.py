@@ -1,0 +1,119 @@
+"""Out-of-distribution check of issue 16: a model trained on the release, scored on instructions written apart from it.
+
+    .venv/bin/python benchmarks/bench_ood.py --model OUT/tage-seed13/best [--model OUT/tage-seed14/best ...]
+
+Scores each model (strict F1 of the paper, without and with grounding; tage_data.scoring) on
+
+* the release's test split (the reference);
+* the household corpus's test split (corpora/household/corpus: written for this project, new wording, the
+  release's inventories);
+* the HuRIC 2.1 English commands converted by ``tage import huric`` (default options) whose lower-cased
+  tokens match no instruction of any release split: the commands the release did not take.
+
+and prints each gap to the release test. The HuRIC figure measures the model *and* the converter: the
+converter's own agreement with the release's annotation on the ~250 commands both have
+(benchmarks/huric_vs_release.py, arguments F1) is printed beside it as the ceiling a perfect tagE-style
+model would reach there. Needs ../shared (the release, HuRIC); skips cleanly when absent. One thread by
+default (the machine is shared); CPU flags and load are printed with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT / ".." / "shared" / "corpora"
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+
+def key(ins) -> tuple[str, ...]:
+    return tuple(t.lower() for t in ins.tokens)
+
+
+def test_sets(release_corpus: Path) -> dict[str, list]:
+    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
+    from tage_data.corpus import read_instructions
+
+    release = list(read_instructions(release_corpus))
+    seen = {key(i) for i in release}
+    household = [i for i in read_instructions(ROOT / "corpora" / "household" / "corpus") if i.split == "test"]
+    huric_all = list(iter_huric(SHARED / "huric", HuricOptions(), HuricReport()))
+    huric = [i for i in huric_all if key(i) not in seen and i.tasks]
+    print(f"release test {sum(i.split == 'test' for i in release)}; household test {len(household)} "
+          f"({sum(key(i) in seen for i in household)} also in the release); HuRIC converted {len(huric_all)}, "
+          f"{len(huric)} with a task and not in the release")
+    return {"release test": [i for i in release if i.split == "test"],
+            "household test": [i for i in household if key(i) not in seen], "HuRIC not in the release": huric}
+
+
+def converter_ceiling(release_corpus: Path) -> float:
+    """Arguments F1 of the HuRIC converter against the release annotation, on the commands both have."""
+    from collections import Counter
+
+    from huric_vs_release import prf, units
+    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
+    from tage_data.corpus import read_instructions
+
+    release: dict = {}
+    for ins in read_instructions(release_corpus):
+        release.setdefault(key(ins), ins)
+    pred, gold = Counter(), Counter()
+    for c in iter_huric(SHARED / "huric", HuricOptions(), HuricReport()):
+        if key(c) in release:
+            pred.update(units(c)["arguments"])
+            gold.update(units(release[key(c)])["arguments"])
+    return prf(pred, gold)[2]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", type=Path, nargs="+", required=True, help="model folders (a run's best/)")
+    ap.add_argument("--release-corpus", type=Path, default=None,
+                    help="the release imported by `tage import release` (default: imported into a temp folder)")
+    ap.add_argument("--threads", type=int, default=1)
+    args = ap.parse_args()
+    if not (SHARED / "tage-release").exists() or not (SHARED / "huric").exists():
+        print(f"skipped: the tagE release or HuRIC is not under {SHARED}")
+        return
+    from bench_inference import cpu_flags
+    from tage_data.converters.release import import_release
+    from tage_data.scoring import score_instructions
+    from tage_model.predict import Parser
+
+    with tempfile.TemporaryDirectory() as tmp:
+        corpus = args.release_corpus
+        if corpus is None:
+            corpus = Path(tmp) / "release"
+            import_release(SHARED / "tage-release", corpus)
+        sets = test_sets(corpus)
+        ceiling = converter_ceiling(corpus)
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in sets}
+    for folder in args.model:
+        parser = Parser.from_pretrained(folder, threads=args.threads, precision="float32")
+        for name, gold in sets.items():
+            s = score_instructions(gold, parser.parse_instructions(gold)).as_dict()
+            results[name].append((s["f1"], s["f1_grounded"]))
+            print(f"{folder}: {name} (n={len(gold)}): F1 {s['f1']:.3f}, grounded {s['f1_grounded']:.3f}", flush=True)
+
+    def fmt(xs: list[float]) -> str:
+        return f"{statistics.mean(xs):.3f}" + (f" ± {statistics.stdev(xs):.3f}" if len(xs) > 1 else "")
+
+    ref = [statistics.mean(v) for v in zip(*results["release test"])]
+    print(f"\n{'test set':<26} {'n':>5}  {'F1':<14} {'grounded F1':<14} gap to the release test (F1 / grounded)")
+    for name, rows in results.items():
+        f1, g1 = [r[0] for r in rows], [r[1] for r in rows]
+        gap = f"{statistics.mean(f1) - ref[0]:+.3f} / {statistics.mean(g1) - ref[1]:+.3f}"
+        print(f"{name:<26} {len(sets[name]):>5}  {fmt(f1):<14} {fmt(g1):<14} {gap}")
+    print(f"(HuRIC: the converter itself agrees with the release annotation at arguments F1 {ceiling:.3f} on the "
+          f"commands both have; {len(args.model)} model(s), float32, {args.threads} thread(s); CPU flags: "
+          f"{cpu_flags()}; load average {os.getloadavg()[0]:.2f})")
+
+
+if __name__ == "__main__":
+    main()
