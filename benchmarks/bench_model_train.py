@@ -1,6 +1,6 @@
 """Train tagE and the BIO baseline on the tagE release (train), select on dev, score on test.
 
-    .venv/bin/python benchmarks/bench_model_train.py --out OUT --minutes 29 --seeds 13 14 15
+    .venv/bin/python benchmarks/bench_model_train.py --out OUT --seeds 13 14 15
 
 OUT is any folder with room for the imported release and one model folder per run (default:
 ``runs/bench-train`` in the checkout, which git ignores); benchmarks/bench_inference.py times
@@ -9,7 +9,10 @@ F1 of the paper (without and with grounding, mean and spread over seeds), the sp
 training time; writes everything to ``OUT/results.json`` and the test predictions to
 ``OUT/<run>/test-predictions-<precision>.jsonl`` (float32, and bfloat16 for the encoder where the CPU has it
 natively). A finished run (``result.json`` present) is reused, so the script can be re-run to add seeds;
-``--minutes`` includes the dev evaluations.
+``--minutes`` (no limit by default) includes the dev evaluations. A run the limit stops has not finished the
+recipe's schedule (the linear rate reaches 0 only at the end of the last epoch), so it is not the recipe's result:
+the script says so loudly beside its figures. An earlier default of 30 minutes did that silently on a CPU
+that needs 2 minutes an epoch.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ def test_scores(run: Path, test: list, precision: str, model: str = "best") -> d
                                        "f1_grounded")}, "span_exact": scores["span_exact"]}
 
 
-def run_one(kind: str, seed: int, minutes: float, corpus: Path, out: Path, overrides: list[str]) -> dict:
+def run_one(kind: str, seed: int, minutes: float | None, corpus: Path, out: Path, overrides: list[str]) -> dict:
     from tage_data.corpus import read_instructions
     from tage_model.config import load_config
     from tage_model.predict import native_bfloat16
@@ -55,7 +58,7 @@ def run_one(kind: str, seed: int, minutes: float, corpus: Path, out: Path, overr
     else:
         cfg = load_config(ROOT / "tage_model" / "configs" / f"{'tage' if kind == 'tage' else 'baseline'}.toml",
                           [f"train.corpus={corpus}", f"train.out={run}", f"train.seed={seed}",
-                           f"train.max_minutes={minutes}", *overrides])
+                           *([f"train.max_minutes={minutes}"] if minutes else []), *overrides])
         t0 = time.monotonic()
         res = train(cfg)
         result = {"kind": kind, "seed": seed, "train_minutes": round((time.monotonic() - t0) / 60, 2),
@@ -88,7 +91,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "bench-train",
                     help="folder of the imported release and the runs (default: runs/bench-train in the checkout)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[13, 14, 15])
-    ap.add_argument("--minutes", type=float, default=30.0, help="training wall-time limit per tagE run")
+    ap.add_argument("--minutes", type=float, default=None, help="training wall-time limit per tagE run (default: none)")
     ap.add_argument("--baseline-minutes", type=float, default=None, help="per baseline run (default: --minutes)")
     ap.add_argument("--baseline-seeds", type=int, nargs="+", default=None, help="seeds of the baseline (default: --seeds)")
     ap.add_argument("--skip-baseline", action="store_true")
@@ -118,6 +121,9 @@ def main() -> None:
             print(f"{kind} seed {r['seed']}: test F1 {r['test']['f1']:.3f} / grounded {r['test']['f1_grounded']:.3f}"
                   f"  (dev {r['dev'].get('f1', 0):.3f} / {r['dev'].get('f1_grounded', 0):.3f}; {r['train_minutes']:.1f} min, "
                   f"{r['steps']} steps, {epochs} evaluations, best epoch {r['best_epoch']}, {r['stopped_because']})", flush=True)
+            if r["stopped_because"] == "max_minutes":
+                print(f"  WARNING: the --minutes limit stopped this run before its schedule ended (best epoch "
+                      f"{r['best_epoch']}): these figures are not the recipe's; run again without --minutes", flush=True)
             if "test_averaged" in r:
                 ta, da = r["test_averaged"], r["dev_averaged"]
                 print(f"  averaged weights: test F1 {ta['f1']:.3f} / grounded {ta['f1_grounded']:.3f}  "
