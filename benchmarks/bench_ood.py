@@ -36,14 +36,11 @@ def key(ins) -> tuple[str, ...]:
     return tuple(t.lower() for t in ins.tokens)
 
 
-def test_sets(release_corpus: Path) -> dict[str, list]:
-    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
+def test_sets(release: list, huric_all: list) -> dict[str, list]:
     from tage_data.corpus import read_instructions
 
-    release = list(read_instructions(release_corpus))
     seen = {key(i) for i in release}
     household = [i for i in read_instructions(ROOT / "corpora" / "household" / "corpus") if i.split == "test"]
-    huric_all = list(iter_huric(SHARED / "huric", HuricOptions(), HuricReport()))
     huric = [i for i in huric_all if key(i) not in seen and i.tasks]
     print(f"release test {sum(i.split == 'test' for i in release)}; household test {len(household)} "
           f"({sum(key(i) in seen for i in household)} also in the release); HuRIC converted {len(huric_all)}, "
@@ -52,22 +49,20 @@ def test_sets(release_corpus: Path) -> dict[str, list]:
             "household test": [i for i in household if key(i) not in seen], "HuRIC not in the release": huric}
 
 
-def converter_ceiling(release_corpus: Path) -> float:
+def converter_ceiling(release: list, huric_all: list) -> float:
     """Arguments F1 of the HuRIC converter against the release annotation, on the commands both have."""
     from collections import Counter
 
     from huric_vs_release import prf, units
-    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
-    from tage_data.corpus import read_instructions
 
-    release: dict = {}
-    for ins in read_instructions(release_corpus):
-        release.setdefault(key(ins), ins)
+    first: dict = {}
+    for ins in release:
+        first.setdefault(key(ins), ins)
     pred, gold = Counter(), Counter()
-    for c in iter_huric(SHARED / "huric", HuricOptions(), HuricReport()):
-        if key(c) in release:
+    for c in huric_all:
+        if key(c) in first:
             pred.update(units(c)["arguments"])
-            gold.update(units(release[key(c)])["arguments"])
+            gold.update(units(first[key(c)])["arguments"])
     return prf(pred, gold)[2]
 
 
@@ -82,7 +77,9 @@ def main() -> None:
         print(f"skipped: the tagE release or HuRIC is not under {SHARED}")
         return
     from bench_inference import cpu_flags
+    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
     from tage_data.converters.release import import_release
+    from tage_data.corpus import read_instructions
     from tage_data.scoring import score_instructions
     from tage_model.predict import Parser
 
@@ -91,8 +88,10 @@ def main() -> None:
         if corpus is None:
             corpus = Path(tmp) / "release"
             import_release(SHARED / "tage-release", corpus)
-        sets = test_sets(corpus)
-        ceiling = converter_ceiling(corpus)
+        release = read_instructions(corpus)
+    huric_all = list(iter_huric(SHARED / "huric", HuricOptions(), HuricReport()))  # converted once, used twice
+    sets = test_sets(release, huric_all)
+    ceiling = converter_ceiling(release, huric_all)
     results: dict[str, list[tuple[float, float]]] = {name: [] for name in sets}
     for folder in args.model:
         parser = Parser.from_pretrained(folder, threads=args.threads, precision="float32")

@@ -62,7 +62,7 @@ def load_model(folder: Path | str):
 
     folder = Path(folder)
     _check_folder(folder)
-    cfg = Config.from_dict(json.loads((folder / "config.json").read_text(encoding="utf-8")), str(folder / "config.json"))
+    cfg = saved_config(folder / "config.json")
     labels = Labels.from_file(folder / "inventories.json")
     tokenizer = AutoTokenizer.from_pretrained(str(folder / "encoder"), use_fast=True)
     bert = encoder_from_config(json.loads((folder / "encoder" / "config.json").read_text(encoding="utf-8")))
@@ -71,6 +71,21 @@ def load_model(folder: Path | str):
                                                           "(the layout of the decoders changed)"), strict=True)
     model.eval()
     return model, tokenizer, cfg, labels
+
+
+def saved_config(path: Path) -> Config:
+    """The config a model folder was trained with. Its ``train`` keys say how it was trained and do not change
+    how it parses, so keys this version does not know (from a newer tage) are dropped rather than refused; an
+    unknown ``encoder`` or ``model`` key still is, as the model could not be rebuilt without it."""
+    import dataclasses
+
+    from .config import TrainConfig
+
+    data = json.loads(path.read_text(encoding="utf-8"))
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    if isinstance(data.get("train"), dict):
+        data["train"] = {k: v for k, v in data["train"].items() if k in known}
+    return Config.from_dict(data, str(path))
 
 
 def _check_folder(folder: Path) -> None:

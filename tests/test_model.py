@@ -412,6 +412,23 @@ def overfitted(tmp_path_factory) -> Path:
     return folder
 
 
+def test_a_model_from_a_newer_version_with_unknown_train_keys_still_loads(overfitted, tmp_path):
+    import shutil
+
+    folder = tmp_path / "newer"
+    shutil.copytree(overfitted, folder)
+    cfg = json.loads((folder / "config.json").read_text())
+    cfg["train"]["some_future_training_option"] = 3
+    (folder / "config.json").write_text(json.dumps(cfg))
+    assert Parser.from_pretrained(folder).parse(SAMPLES[0].text).tasks == SAMPLES[0].tasks
+    cfg["model"]["some_future_layer"] = 1  # the model itself could not be rebuilt: refused, clearly
+    (folder / "config.json").write_text(json.dumps(cfg))
+    from tage_data.errors import InputError
+
+    with pytest.raises(InputError, match="unknown config key 'model.some_future_layer'"):
+        Parser.from_pretrained(folder)
+
+
 def test_every_element_of_a_parse_has_a_score(overfitted):
     parser = Parser.from_pretrained(overfitted)
     pairs = parser.parse_scored([s.text for s in SAMPLES], [s.id for s in SAMPLES])

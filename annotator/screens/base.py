@@ -7,10 +7,10 @@ from ..widgets.state_view import catch_up_views
 
 
 class AnnotatorScreen:
-    """Mixed into every Screen of the annotator. ``ready`` turns true once the screen's own ``on_mount`` has run (Textual calls the
-    handlers of every class of the MRO, this one after the screen's), so that keys typed ahead of the screen
-    wait for it instead of going to the screen below or to nothing. On resume (the screen above it closed) its
-    state views draw what they missed."""
+    """Mixed into every Screen of the annotator. ``ready`` turns true once the screen's own ``on_mount`` has
+    run (Textual calls the handlers of every class of the MRO, this one after the screen's), so that keys typed
+    ahead of the screen wait for it instead of going to the screen below or to nothing. On resume (the screen
+    above it closed) its state views draw what they missed."""
 
     ready = False
 
