@@ -16,7 +16,7 @@ from tage_data.grounding import chunks
 
 from .config import ModelConfig
 from .data import Batch, Labels
-from .model import Encoder, _nll
+from .model import Encoder, _nll, bio_tags
 
 
 def _bio_names(types: tuple[str, ...]) -> list[str]:
@@ -52,7 +52,8 @@ class BioTagger(nn.Module):
 
     @torch.no_grad()
     def parse(self, batch: Batch) -> list[dict]:
-        task, arg, ground = (x.argmax(-1).tolist() for x in self.heads(batch))
+        # the most probable valid BIO sequence of each head (model.bio_tags: the argmax where it is valid)
+        task, arg, ground = (bio_tags(x, batch.word_mask).tolist() for x in self.heads(batch))
         task_names, arg_names = _bio_names(self.labels.task_types), _bio_names(self.labels.argument_types)
         t_index = {n: i for i, n in enumerate(self.labels.task_types)}
         a_index = {n: i for i, n in enumerate(self.labels.argument_types)}

@@ -34,6 +34,10 @@ class ModelConfig:
     type_dim: int = 32  # task / argument type embedding size
     attention: int = 128  # Bahdanau attention size
     dropout: float = 0.1
+    # "per_step" (the paper): each decoding step runs its span detector's BiLSTM over [tokens; step hidden].
+    # "shared": the BiLSTM runs once per decoding and each step scores spans by attention (model.py,
+    # SharedSpanDetector; cheaper, not the paper's; benchmarks/RESULTS.md weighs the two).
+    span_detector: str = "per_step"
     grounding_feeds_arguments: bool = True  # the paper: grounding softmax is an input of argument extraction
     max_tasks: int = 10  # decoding steps at inference (the release has at most 8 tasks ...)
     max_arguments: int = 8  # ... and 6 arguments per task)
@@ -55,6 +59,16 @@ class TrainConfig:
     out: str = "runs/tage"
     seed: int = 13
     batch_size: int = 16
+    # Batches of instructions of about the same length (sorted by words, ties in random order; the batches then
+    # shuffled): the decoders' recurrences run once per word of the longest, so random batches pay for padding
+    # (release train: 1,529 word steps an epoch against 778; 0.65x the time of a step). Changes which instructions
+    # share a batch, so it is a recipe choice, not a speed setting.
+    bucket: bool = False
+    # Probability that a grounded object or location name of a training instruction is swapped, in that epoch,
+    # for another name of the same class: a synonym from the detector vocabulary's lexicons (its own and those
+    # of vocabularies that map from it, e.g. alfred-objects for tage-release) or a name the training split
+    # grounds to that class (tage_model/augment.py). 0: no augmentation.
+    augment: float = 0.0
     lr: float = 1e-4  # the paper's; used for the encoder, and for the heads unless head_lr is set
     head_lr: float | None = None
     weight_decay: float = 0.01
@@ -119,6 +133,7 @@ class Config:
 CHOICES = {
     "encoder.pooling": ("first", "mean"),
     "model.kind": ("tage", "bio"),
+    "model.span_detector": ("per_step", "shared"),
     "train.select_on": ("f1", "f1_grounded"),
     "train.schedule": ("constant", "linear"),
 }
@@ -144,6 +159,8 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         statuses_of(value, where)
     if dotted == "train.average_last" and value < 0:
         raise InputError(f"train.average_last must be 0 (off) or a number of epochs, not {value!r}", file=where)
+    if dotted == "train.augment" and not 0.0 <= value <= 1.0:
+        raise InputError(f"train.augment is a probability, from 0 (off) to 1, not {value!r}", file=where)
     setattr(part, key, value)
 
 

@@ -32,6 +32,7 @@ import torch.distributed as dist
 from tage_data.errors import InputError
 from tage_data.corpus import iter_records
 
+from .augment import NameSwaps, epoch_examples
 from .checkpoint import build_model, init_from, save_model, write_json
 from .config import Config, statuses_of
 from .data import Labels, collate, load_examples
@@ -62,8 +63,25 @@ def _optimizer(model, cfg: Config) -> torch.optim.AdamW:
     enc = [p for n, p in model.named_parameters() if n.startswith("encoder.")]
     heads = [p for n, p in model.named_parameters() if not n.startswith("encoder.")]
     head_lr = cfg.train.head_lr if cfg.train.head_lr is not None else cfg.train.lr
-    return torch.optim.AdamW([{"params": enc, "lr": cfg.train.lr}, {"params": heads, "lr": head_lr}],
-                             weight_decay=cfg.train.weight_decay)
+    groups = [{"params": enc, "lr": cfg.train.lr}, {"params": heads, "lr": head_lr}]
+    try:  # the same update in one kernel per step: 0.8x the time of a training step on our CPU (RESULTS.md)
+        return torch.optim.AdamW(groups, weight_decay=cfg.train.weight_decay, fused=True)
+    except (RuntimeError, TypeError):  # torch < 2.4 has no fused AdamW on the CPU
+        return torch.optim.AdamW(groups, weight_decay=cfg.train.weight_decay)
+
+
+def batch_order(lengths: list[int], per_step: int, generator: torch.Generator, bucket: bool) -> list[int]:
+    """The order of one epoch's examples, read ``per_step`` at a time. With ``bucket``, each batch holds
+    instructions of about the same length: a random order sorted by length (so equal lengths stay in random
+    order), cut into batches, the full batches shuffled and a short one kept last."""
+    order = torch.randperm(len(lengths), generator=generator).tolist()
+    if not bucket:
+        return order
+    order.sort(key=lambda i: lengths[i])  # stable: ties keep the random order
+    batches = [order[b: b + per_step] for b in range(0, len(order), per_step)]
+    short = batches.pop() if len(batches[-1]) < per_step else None
+    batches = [batches[i] for i in torch.randperm(len(batches), generator=generator).tolist()]
+    return [i for batch in batches + ([short] if short else []) for i in batch]
 
 
 def lr_factor(step: int, schedule: str, warmup: int, total: int) -> float:
@@ -191,6 +209,10 @@ def train(cfg: Config, log=None) -> TrainResult:
         save_model(last, model, cfg, labels, tokenizer, extra=training_state)
 
     per_step = t.batch_size * world
+    lengths = [len(e.tokens) for e in train_ex]  # (before name swaps: a batch's lengths are close, not equal)
+    swaps = NameSwaps.build(labels, train_ex) if t.augment > 0 else None
+    if swaps is not None:
+        log(f"name swaps (train.augment={t.augment}): {len(swaps)} classes with more than one name")
     total_steps = t.epochs * math.ceil(len(train_ex) / per_step)  # every epoch has this many batches
     start_time, stopped = time.monotonic(), "epochs"
     progress = _progress(main and t.progress)
@@ -198,7 +220,8 @@ def train(cfg: Config, log=None) -> TrainResult:
         while state["epoch"] < t.epochs:
             epoch = state["epoch"]
             g = torch.Generator().manual_seed(t.seed * 1000 + epoch)
-            order = torch.randperm(len(train_ex), generator=g).tolist()
+            order = batch_order(lengths, per_step, g, t.bucket)
+            example = epoch_examples(train_ex, swaps, t.augment, t.seed, epoch)
             if world > 1 and len(order) % per_step:  # every rank needs the same number of batches
                 order += order[: per_step - len(order) % per_step]
             n_batches = math.ceil(len(order) / per_step)
@@ -207,7 +230,7 @@ def train(cfg: Config, log=None) -> TrainResult:
             running, seen = 0.0, 0
             for b in range(state["batch"], n_batches):
                 chunk = order[b * per_step: (b + 1) * per_step][rank::world]
-                batch = collate([train_ex[i] for i in chunk], tokenizer, cfg.encoder.pooling,
+                batch = collate([example(i) for i in chunk], tokenizer, cfg.encoder.pooling,
                                 cfg.encoder.max_subwords).to(device)
                 losses = net(batch)
                 opt.zero_grad(set_to_none=True)

@@ -69,9 +69,9 @@ def _tiny_model(cfg):
     return build_model(cfg, load_encoder(cfg.encoder), labels), load_tokenizer(cfg.encoder), labels
 
 
-@pytest.mark.parametrize("kind", ["tage", "bio"])
+@pytest.mark.parametrize("kind", ["tage", "bio", "tage-shared"])
 def test_padded_steps_contribute_zero_loss(kind):
-    cfg = tiny_config(f"model.kind={kind}")
+    cfg = tiny_config(f"model.kind={kind.split('-')[0]}", *(["model.span_detector=shared"] if "shared" in kind else []))
     model, tok, labels = _tiny_model(cfg)
     model.eval()  # no dropout: the two losses must agree exactly
     examples = [encode_instruction(i, labels) for i in SAMPLES[:4]]
@@ -98,8 +98,8 @@ def _exact(preds, golds) -> bool:
     return all(p.tasks == g.tasks and p.grounding[0].tags == g.grounding[0].tags for p, g in zip(preds, golds))
 
 
-def _overfit(kind: str, steps: int = 200, learned=None):
-    cfg = tiny_config(f"model.kind={kind}", "model.dropout=0.0")
+def _overfit(kind: str, steps: int = 200, learned=None, overrides: tuple[str, ...] = ()):
+    cfg = tiny_config(f"model.kind={kind}", "model.dropout=0.0", *overrides)
     model, tok, labels = _tiny_model(cfg)
     batch = collate([encode_instruction(i, labels) for i in SAMPLES], tok)
     opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
@@ -133,6 +133,18 @@ def test_overfits_ten_instructions_and_parses_them_back_exactly(tmp_path):
     assert scores["span_exact"]["tasks_and_arguments_grounded"]["f1"] == 1.0
 
 
+def test_the_shared_span_detector_learns_ten_instructions_and_loads_back(tmp_path):
+    model, tok, cfg, labels, steps = _overfit("tage", overrides=("model.span_detector=shared",))
+    assert model.task_spans.lstm.w_vector.shape[1] == 0  # its BiLSTM reads the tokens only
+    save_model(tmp_path / "m", model, cfg, labels, tok)
+    parser = Parser.from_pretrained(tmp_path / "m")
+    assert parser.cfg.model.span_detector == "shared"
+    assert score_instructions(SAMPLES, parser.parse_instructions(SAMPLES)).as_dict()["f1_grounded"] == 1.0
+    short, long = encode_instruction(SAMPLES[4], labels), encode_instruction(SAMPLES[5], labels)
+    with torch.no_grad():  # a padded batch member changes nothing here either
+        assert parser.model.parse(collate([short], tok))[0] == parser.model.parse(collate([short, long], tok))[0]
+
+
 def test_baseline_learns_the_flat_part():
     # Sample 3 shares "apple" between two tasks: flat tags give it to the nearest task before it only.
     def learned(preds, golds):
@@ -162,15 +174,17 @@ def _corpus(tmp_path) -> Path:
     return tmp_path / "corpus"
 
 
-def test_training_is_deterministic_and_resumes_exactly(tmp_path):
+@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5"]], ids=["plain", "bucket+swaps"])
+def test_training_is_deterministic_and_resumes_exactly(tmp_path, recipe):
     from safetensors.torch import load_file
 
     from tage_model.train import train
 
     corpus = _corpus(tmp_path)
     # The linear schedule makes every step's rate differ, so a resume that lost the step count would show.
+    # The second recipe: length buckets and name swaps are drawn from (seed, epoch), so a resume sees them again.
     common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.head_lr=1e-3",
-              "train.epochs=2", "train.schedule=linear", "train.warmup_steps=2"]
+              "train.epochs=2", "train.schedule=linear", "train.warmup_steps=2", *recipe]
     train(tiny_config(*common, f"train.out={tmp_path / 'a'}", "train.max_steps=5"))
     train(tiny_config(*common, f"train.out={tmp_path / 'b'}", "train.max_steps=2"))
     r = train(tiny_config(*common, f"train.out={tmp_path / 'b'}", "train.max_steps=5"))  # resumes at step 2
@@ -270,6 +284,11 @@ def test_config_file_overrides_and_errors(tmp_path):
         load_config(None, ["train.schedule=cosine"])
     with pytest.raises(InputError, match="train.average_last must be 0"):
         load_config(None, ["train.average_last=-2"])
+    with pytest.raises(InputError, match="train.augment is a probability, from 0 .off. to 1, not 1.5"):
+        load_config(None, ["train.augment=1.5"])
+    with pytest.raises(InputError, match="model.span_detector must be one of per_step, shared, not 'once'"):
+        load_config(None, ["model.span_detector=once"])
+    assert load_config(None, ["train.augment=1", "train.bucket=true"]).train.augment == 1.0
     bad = tmp_path / "c.toml"
     bad.write_text("[train\nlr=1")
     with pytest.raises(InputError, match="not valid TOML"):
@@ -363,6 +382,38 @@ def test_bilstm_is_nn_lstm_over_the_packed_sequence():
         g_got = torch.autograd.grad((got * weights).sum(), (states, vector))
         for a, b in zip(g_ref, g_got):
             assert torch.allclose(a, b, atol=1e-5)
+
+    check()
+
+
+def test_bio_tags_are_the_best_valid_sequence():
+    """bio_tags against every tag sequence of small rows: the most probable one in which each I-c follows B-c or
+    I-c; and the argmax itself where that is valid. Tags: O, B-a, I-a, B-b, I-b."""
+    import itertools
+
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from tage_model.model import bio_tags
+
+    def valid(seq) -> bool:
+        return all(not (t > 0 and t % 2 == 0) or (p in (t - 1, t)) for p, t in zip((0, *seq), seq))
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.lists(st.integers(1, 4), min_size=1, max_size=3), st.integers(0, 10_000), st.floats(0.1, 3.0))
+    def check(lengths, seed, spread):
+        g = torch.Generator().manual_seed(seed)
+        X, N, K = len(lengths), max(lengths), 5
+        logits = torch.randn(X, N, K, generator=g) * spread
+        mask = torch.arange(N)[None] < torch.tensor(lengths)[:, None]
+        got = bio_tags(logits, mask)
+        logp = torch.log_softmax(logits, -1)
+        for x, n in enumerate(lengths):
+            seqs = [q for q in itertools.product(range(K), repeat=n) if valid(q)]
+            best = max(seqs, key=lambda q: sum(float(logp[x, t, q[t]]) for t in range(n)))
+            assert tuple(got[x, :n].tolist()) == best
+            alone = bio_tags(logits[x: x + 1, :n], mask[x: x + 1, :n])
+            assert alone[0].tolist() == got[x, :n].tolist()  # padding and the other rows change nothing
 
     check()
 

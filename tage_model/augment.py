@@ -1,0 +1,144 @@
+"""Name swaps: training instructions whose grounded object and location names are replaced by other names of
+the same detector class (``train.augment``), so that grounding learns words the training split never uses.
+
+A grounded name is a BIO chunk of the grounding layer (``B-mug I-mug``). Its replacement is drawn from the
+class's names: the lexicon of the class in the model's vocabulary, the lexicons of the classes of other
+installed vocabularies that map onto it (``maps_from``: alfred-objects gives tage-release's ``chair``
+"armchair", "recliner", "easy chair", ...), the class name itself, and every name the training split grounds
+to the class. The tag stays; task and argument spans around the name stretch or shrink with it. A name that a
+task or argument boundary cuts (a span starting or ending inside it) is left alone, as there is no right place
+for that boundary in a replacement of another length.
+
+The swaps are drawn from ``random.Random((seed, epoch, index))``, so a resumed run sees the instructions an
+uninterrupted one would.
+"""
+
+from __future__ import annotations
+
+import random
+from collections import defaultdict
+from dataclasses import dataclass
+
+from tage_data.inventory import installed_vocabularies, load_vocabulary
+
+from .data import Example, Labels
+
+
+@dataclass(frozen=True)
+class Chunk:
+    start: int  # first token
+    end: int  # last token, inclusive
+    tag: int  # index of its B- tag in Labels.tags
+
+
+def chunks(tags: list[int], labels: Labels) -> list[Chunk]:
+    """The grounded names of one example: a B- tag and the I- tags of the same class after it."""
+    out, names = [], labels.tags
+    i = 0
+    while i < len(tags):
+        name = names[tags[i]]
+        if name.startswith("B-"):
+            inside = labels.tags.index("I-" + name[2:])
+            j = i
+            while j + 1 < len(tags) and tags[j + 1] == inside:
+                j += 1
+            out.append(Chunk(i, j, tags[i]))
+            i = j + 1
+        else:
+            i += 1
+    return out
+
+
+class NameSwaps:
+    """Every name of each class (as token tuples), and the swapping of an example's names."""
+
+    def __init__(self, names: dict[int, list[tuple[str, ...]]], labels: Labels):
+        self.names = {tag: sorted(set(forms)) for tag, forms in names.items() if len(set(forms)) > 1}
+        self.labels = labels
+
+    @classmethod
+    def build(cls, labels: Labels, examples: list[Example]) -> "NameSwaps":
+        vocabulary = load_vocabulary(labels.vocabulary)
+        b_tag = {c.name: labels.tags.index(f"B-{c.name}") for c in vocabulary.classes}
+        names: dict[int, list[tuple[str, ...]]] = defaultdict(list)
+
+        def add(class_name: str, phrase: str) -> None:
+            words = tuple(phrase.replace("_", " ").lower().split())
+            if class_name in b_tag and words:
+                names[b_tag[class_name]].append(words)
+
+        for c in vocabulary.classes:
+            add(c.name, c.name)
+            for phrase in c.lexicon:
+                add(c.name, phrase)
+        prefix = vocabulary.key + ":"
+        for other in installed_vocabularies().values():
+            for c in other.classes:
+                for source in c.maps_from:
+                    if source.startswith(prefix):
+                        for phrase in c.lexicon:  # (its own class names are not phrases: "AlarmClock")
+                            add(source[len(prefix):], phrase)
+        for ex in examples:
+            for ch in chunks(ex.tags, labels):
+                names[ch.tag].append(tuple(w.lower() for w in ex.tokens[ch.start: ch.end + 1]))
+        return cls(names, labels)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def swap(self, ex: Example, rng: random.Random, p: float) -> Example:
+        """``ex`` with each of its swappable names replaced, with probability ``p``, by another of its class."""
+        spans = [t[:2] for t in ex.tasks] + [a[:2] for args in ex.arguments for a in args]
+        starts, ends = {s for s, _ in spans}, {e for _, e in spans}
+        plan = []  # (chunk, new words), left to right
+        for ch in chunks(ex.tags, self.labels):
+            forms = self.names.get(ch.tag)
+            if not forms or rng.random() >= p:
+                continue
+            if any(ch.start < s <= ch.end for s in starts) or any(ch.start <= e < ch.end for e in ends):
+                continue  # a task or argument boundary falls inside the name
+            current = tuple(w.lower() for w in ex.tokens[ch.start: ch.end + 1])
+            choice = rng.choice(forms)
+            if choice == current:
+                continue
+            plan.append((ch, choice))
+        if not plan:
+            return ex
+        return _replace(ex, plan, self.labels)
+
+
+def _replace(ex: Example, plan: list, labels: Labels) -> Example:
+    """Replace each chunk of ``plan`` by its words, shifting every token index after it."""
+    tokens, tags = [], []
+    new_index = []  # old token index -> new index of that token (for tokens outside the replaced chunks)
+    new_end = {}  # old last token of a replaced chunk -> new last token
+    at = 0
+    for ch, words in plan:
+        for i in range(at, ch.start):
+            new_index.append(len(tokens))
+            tokens.append(ex.tokens[i])
+            tags.append(ex.tags[i])
+        first = len(tokens)
+        inside = labels.tags.index("I-" + labels.tags[ch.tag][2:])
+        tokens.extend(words)
+        tags.extend([ch.tag] + [inside] * (len(words) - 1))
+        new_index.extend([first] * (ch.end - ch.start + 1))
+        new_end[ch.end] = len(tokens) - 1
+        at = ch.end + 1
+    for i in range(at, len(ex.tokens)):
+        new_index.append(len(tokens))
+        tokens.append(ex.tokens[i])
+        tags.append(ex.tags[i])
+
+    def span(start: int, end: int, label: int) -> tuple[int, int, int]:
+        return new_index[start], new_end.get(end, new_index[end]), label
+
+    return Example(tokens, [span(*t) for t in ex.tasks], [[span(*a) for a in args] for args in ex.arguments],
+                   tags, ex.id)
+
+
+def epoch_examples(examples: list[Example], swaps: NameSwaps | None, p: float, seed: int, epoch: int):
+    """A function from an example's index to the example this epoch trains on."""
+    if swaps is None or p <= 0:
+        return lambda i: examples[i]
+    return lambda i: swaps.swap(examples[i], random.Random(f"{seed}:{epoch}:{i}"), p)
