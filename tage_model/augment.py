@@ -9,7 +9,7 @@ to the class. The tag stays; task and argument spans around the name stretch or 
 task or argument boundary cuts (a span starting or ending inside it) is left alone, as there is no right place
 for that boundary in a replacement of another length.
 
-The swaps are drawn from ``random.Random((seed, epoch, index))``, so a resumed run sees the instructions an
+The swaps are drawn from ``random.Random(f"{seed}:{epoch}:{index}")``, so a resumed run sees the instructions an
 uninterrupted one would.
 """
 
@@ -18,7 +18,9 @@ from __future__ import annotations
 import random
 from collections import defaultdict
 from dataclasses import dataclass
+from functools import cache
 
+from tage_data.grounding import chunks as bio_chunks
 from tage_data.inventory import installed_vocabularies, load_vocabulary
 
 from .data import Example, Labels
@@ -31,22 +33,15 @@ class Chunk:
     tag: int  # index of its B- tag in Labels.tags
 
 
+@cache
+def _tag_index(labels: Labels) -> dict[str, int]:
+    return {t: i for i, t in enumerate(labels.tags)}
+
+
 def chunks(tags: list[int], labels: Labels) -> list[Chunk]:
-    """The grounded names of one example: a B- tag and the I- tags of the same class after it."""
-    out, names = [], labels.tags
-    i = 0
-    while i < len(tags):
-        name = names[tags[i]]
-        if name.startswith("B-"):
-            inside = labels.tags.index("I-" + name[2:])
-            j = i
-            while j + 1 < len(tags) and tags[j + 1] == inside:
-                j += 1
-            out.append(Chunk(i, j, tags[i]))
-            i = j + 1
-        else:
-            i += 1
-    return out
+    """The grounded names of one example (tage_data.grounding.chunks), with the index of each one's B- tag."""
+    index = _tag_index(labels)
+    return [Chunk(c.start, c.end, index["B-" + c.label]) for c in bio_chunks([labels.tags[t] for t in tags])]
 
 
 class NameSwaps:
@@ -59,7 +54,7 @@ class NameSwaps:
     @classmethod
     def build(cls, labels: Labels, examples: list[Example]) -> "NameSwaps":
         vocabulary = load_vocabulary(labels.vocabulary)
-        b_tag = {c.name: labels.tags.index(f"B-{c.name}") for c in vocabulary.classes}
+        b_tag = {c.name: _tag_index(labels)[f"B-{c.name}"] for c in vocabulary.classes}
         names: dict[int, list[tuple[str, ...]]] = defaultdict(list)
 
         def add(class_name: str, phrase: str) -> None:
@@ -119,7 +114,7 @@ def _replace(ex: Example, plan: list, labels: Labels) -> Example:
             tokens.append(ex.tokens[i])
             tags.append(ex.tags[i])
         first = len(tokens)
-        inside = labels.tags.index("I-" + labels.tags[ch.tag][2:])
+        inside = _tag_index(labels)["I-" + labels.tags[ch.tag][2:]]
         tokens.extend(words)
         tags.extend([ch.tag] + [inside] * (len(words) - 1))
         new_index.extend([first] * (ch.end - ch.start + 1))

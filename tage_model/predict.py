@@ -23,7 +23,8 @@ from .data import Example, Labels, collate, example_from_text
 
 
 def repair_bio(tags: list[str]) -> list[str]:
-    """A stray ``I-x`` (not after ``B-x`` / ``I-x``) becomes ``B-x``, so predicted layers always validate."""
+    """A stray ``I-x`` (not after ``B-x`` / ``I-x``) becomes ``B-x``, so predicted layers always validate. Our
+    models' tags are valid already (model.bio_tags); this guards any other producer of a prediction dict."""
     out, prev = [], "O"
     for t in tags:
         if t.startswith("I-") and prev not in (f"B-{t[2:]}", t):
