@@ -10,7 +10,8 @@ Scores each model (strict F1 of the paper, without and with grounding; tage_data
 * the HuRIC 2.1 English commands converted by ``tage import huric`` (default options) whose lower-cased
   tokens match no instruction of any release split: the commands the release did not take.
 
-and prints each gap to the release test. The HuRIC figure measures the model *and* the converter: the
+and prints each gap to the release test; also household test re-weighted to the release test's mix of task
+types (``reweighted``): the household corpus covers the rare types about evenly, the release mostly four. The HuRIC figure measures the model *and* the converter: the
 converter's own agreement with the release's annotation on the ~250 commands both have
 (benchmarks/huric_vs_release.py, arguments F1) is printed beside it as the ceiling a perfect tagE-style
 model would reach there. Needs ../shared (the release, HuRIC); skips cleanly when absent. One thread by
@@ -66,6 +67,27 @@ def converter_ceiling(release: list, huric_all: list) -> float:
     return prf(pred, gold)[2]
 
 
+def reweighted(scores: dict, reference: dict) -> tuple[float, float]:
+    """Strict F1 (without, with grounding) of ``scores`` had its gold arguments come in ``reference``'s mix of task
+    types: each type's hits, predictions and gold are scaled by (its share in the reference) / (its share here).
+    The household corpus was written to cover every task type about evenly, while the release is two thirds
+    motion, placing, picking and rotation, so its rare types (which score lowest) weigh far more in household
+    test. This separates new wording from a new mix of types. (A prediction counts under its predicted type, a
+    hit and a gold argument under the gold one, as in ``tage evaluate``'s per-type table.)"""
+    out = []
+    for layer in ("without_grounding", "with_grounding"):
+        mine = {k: v[layer] for k, v in scores["per_task_type"].items() if v[layer]["gold"]}
+        ref = {k: v[layer]["gold"] for k, v in reference["per_task_type"].items()}
+        n_mine, n_ref = sum(v["gold"] for v in mine.values()), sum(ref.values())
+        tp = pred = gold = 0.0
+        for k, v in mine.items():
+            w = (ref.get(k, 0) / n_ref) / (v["gold"] / n_mine)
+            tp, pred, gold = tp + w * v["tp"], pred + w * v["pred"], gold + w * v["gold"]
+        p, r = (tp / pred if pred else 0.0), (tp / gold if gold else 0.0)
+        out.append(2 * p * r / (p + r) if p + r else 0.0)
+    return out[0], out[1]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", type=Path, nargs="+", required=True, help="model folders (a run's best/)")
@@ -92,23 +114,28 @@ def main() -> None:
     huric_all = list(iter_huric(SHARED / "huric", HuricOptions(), HuricReport()))  # converted once, used twice
     sets = test_sets(release, huric_all)
     ceiling = converter_ceiling(release, huric_all)
-    results: dict[str, list[tuple[float, float]]] = {name: [] for name in sets}
+    mixed = "household test, release's type mix"
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in [*sets, mixed]}
     for folder in args.model:
         parser = Parser.from_pretrained(folder, threads=args.threads, precision="float32")
+        scores = {}
         for name, gold in sets.items():
-            s = score_instructions(gold, parser.parse_instructions(gold)).as_dict()
+            s = scores[name] = score_instructions(gold, parser.parse_instructions(gold)).as_dict()
             results[name].append((s["f1"], s["f1_grounded"]))
             print(f"{folder}: {name} (n={len(gold)}): F1 {s['f1']:.3f}, grounded {s['f1_grounded']:.3f}", flush=True)
+        results[mixed].append(reweighted(scores["household test"], scores["release test"]))
+        print(f"{folder}: {mixed}: F1 {results[mixed][-1][0]:.3f}, grounded {results[mixed][-1][1]:.3f}", flush=True)
 
     def fmt(xs: list[float]) -> str:
         return f"{statistics.mean(xs):.3f}" + (f" ± {statistics.stdev(xs):.3f}" if len(xs) > 1 else "")
 
     ref = [statistics.mean(v) for v in zip(*results["release test"])]
-    print(f"\n{'test set':<26} {'n':>5}  {'F1':<14} {'grounded F1':<14} gap to the release test (F1 / grounded)")
+    print(f"\n{'test set':<36} {'n':>5}  {'F1':<14} {'grounded F1':<14} gap to the release test (F1 / grounded)")
     for name, rows in results.items():
         f1, g1 = [r[0] for r in rows], [r[1] for r in rows]
         gap = f"{statistics.mean(f1) - ref[0]:+.3f} / {statistics.mean(g1) - ref[1]:+.3f}"
-        print(f"{name:<26} {len(sets[name]):>5}  {fmt(f1):<14} {fmt(g1):<14} {gap}")
+        n = len(sets.get(name, sets["household test"]))
+        print(f"{name:<36} {n:>5}  {fmt(f1):<14} {fmt(g1):<14} {gap}")
     print(f"(HuRIC: the converter itself agrees with the release annotation at arguments F1 {ceiling:.3f} on the "
           f"commands both have; {len(args.model)} model(s), float32, {args.threads} thread(s); CPU flags: "
           f"{cpu_flags()}; load average {os.getloadavg()[0]:.2f})")

@@ -41,6 +41,7 @@ echo "== 7. train the tagE model on the bundled corpus (a short CPU run; the ful
     train.epochs=15 train.schedule=constant train.warmup_steps=0 train.progress=false  # 9 steps an epoch:
 # this short a run learns more at a constant rate than with the recipe's decay to 0 (dev F1 0.75 against 0.61)
 echo "== 8. evaluate on its test split, and parse a new instruction"
-"$TAGE" evaluate --model "$OUT/model/best" --gold "$CORPUS" --split test --json > "$OUT/evaluation.json"
-"$TAGE" predict -m "$OUT/model/best" "pick up the red cup and put it in the sink"
+# averaged/: the run's model under tage.toml's train.result (the mean of the last 6 epochs' weights)
+"$TAGE" evaluate --model "$OUT/model/averaged" --gold "$CORPUS" --split test --json > "$OUT/evaluation.json"
+"$TAGE" predict -m "$OUT/model/averaged" "pick up the red cup and put it in the sink"
 echo "demo finished: everything it wrote is in $OUT/"

@@ -92,7 +92,7 @@ def _check_folder(folder: Path) -> None:
     for name in (WEIGHTS, "config.json", "inventories.json", "encoder/config.json"):
         if not (folder / name).exists():
             raise InputError(f"not a tagE model folder: {name} is missing", file=str(folder),
-                             fix="point at the folder `tage train` wrote (its best/ sub-folder)")
+                             fix="point at a model folder `tage train` wrote (its averaged/ or best/)")
 
 
 def _fitting_weights(model, folder: Path, fix: str) -> dict:
@@ -126,7 +126,8 @@ def init_from(model, folder: Path | str, cfg: Config, labels: Labels) -> None:
     folder = Path(folder)
     where = "train.init_from"
     if not folder.is_dir():
-        raise InputError("no such model folder", file=str(folder), fix=f"set {where} to a folder `tage train` wrote (its best/)")
+        raise InputError("no such model folder", file=str(folder),
+                         fix=f"set {where} to a model folder `tage train` wrote (its averaged/ or best/)")
     _check_folder(folder)
     theirs = Labels.from_file(folder / "inventories.json")
     diffs = []

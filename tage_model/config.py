@@ -64,6 +64,10 @@ class TrainConfig:
     # (release train: 1,529 word steps an epoch against 778; 0.65x the time of a step). Changes which instructions
     # share a batch, so it is a recipe choice, not a speed setting.
     bucket: bool = False
+    # Draw each epoch's instructions with replacement, in proportion to (count of the commonest task type / count
+    # of the instruction's rarest type) ** type_balance: 0 takes every instruction once (a permutation), 0.5 draws
+    # an instruction whose rarest type is 25 times rarer 5 times as often. The epoch keeps its number of batches.
+    type_balance: float = 0.0
     # Probability that a grounded object or location name of a training instruction is swapped, in that epoch,
     # for another name of the same class: a synonym from the detector vocabulary's lexicons (its own and those
     # of vocabularies that map from it, e.g. alfred-objects for tage-release) or a name the training split
@@ -82,13 +86,16 @@ class TrainConfig:
     # Also write averaged/: the mean of the weights at the end of the last N epochs (0: not). It is evaluated on dev
     # like the epochs, and does not change training or best/ (benchmarks/RESULTS.md weighs it against best/).
     average_last: int = 0
+    # The run's model, the one `tage train` names at the end and calibrates: "best" (best/, selected on dev) or
+    # "averaged" (averaged/, needs average_last). A run cut before its last epoch has no averaged/: best/ it is.
+    result: str = "best"
     max_minutes: float | None = None  # stop after this wall time (checked after every step; a dev evaluation follows)
     max_steps: int | None = None  # stop after this many optimiser steps (tests, smoke runs)
     threads: int = 0  # torch CPU threads; 0: torch's default (one per core, or OMP_NUM_THREADS; 1 under torchrun)
     grad_clip: float = 1.0
     limit_train: int | None = None  # use only the first N training instructions (smoke runs)
     progress: bool = True
-    # At the end, fit the temperatures of the confidence scores on the dev split for best/ (calibration.json).
+    # At the end, fit the temperatures of the confidence scores on the dev split for the run's model (calibration.json).
     calibrate: bool = True
 
 
@@ -134,6 +141,7 @@ CHOICES = {
     "encoder.pooling": ("first", "mean"),
     "model.kind": ("tage", "bio"),
     "model.span_detector": ("per_step", "shared"),
+    "train.result": ("best", "averaged"),
     "train.select_on": ("f1", "f1_grounded"),
     "train.schedule": ("constant", "linear"),
 }
@@ -159,6 +167,8 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         statuses_of(value, where)
     if dotted == "train.average_last" and value < 0:
         raise InputError(f"train.average_last must be 0 (off) or a number of epochs, not {value!r}", file=where)
+    if dotted == "train.type_balance" and value < 0:
+        raise InputError(f"train.type_balance is an exponent, 0 (off) or more, not {value!r}", file=where)
     if dotted == "train.augment" and not 0.0 <= value <= 1.0:
         raise InputError(f"train.augment is a probability, from 0 (off) to 1, not {value!r}", file=where)
     setattr(part, key, value)

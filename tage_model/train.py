@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import math
 import random
+from collections import Counter
 import sys
 import time
 from dataclasses import dataclass
@@ -35,7 +36,7 @@ from tage_data.corpus import iter_records
 from .augment import NameSwaps, epoch_examples
 from .checkpoint import build_model, init_from, save_model, write_json
 from .config import Config, statuses_of
-from .data import Labels, collate, load_examples
+from .data import Example, Labels, collate, load_examples
 from .distributed import setup
 from .encoders import load_encoder, load_tokenizer
 
@@ -49,8 +50,10 @@ class TrainResult:
     best_dev: dict
     minutes: float
     stopped_because: str
-    calibration: object = None  # tage_model.calibration.Calibration of best/, when it was fitted
+    calibration: object = None  # tage_model.calibration.Calibration of the run's model, when it was fitted
     averaged_dev: dict | None = None  # the dev scores of averaged/ (train.average_last), when it was written
+    model: Path | None = None  # the run's model folder (train.result): best/ or averaged/
+    model_dev: dict | None = None  # its dev scores
 
 
 def seed_everything(seed: int) -> None:
@@ -70,11 +73,25 @@ def _optimizer(model, cfg: Config) -> torch.optim.AdamW:
         return torch.optim.AdamW(groups, weight_decay=cfg.train.weight_decay)
 
 
-def batch_order(lengths: list[int], per_step: int, generator: torch.Generator, bucket: bool) -> list[int]:
-    """The order of one epoch's examples, read ``per_step`` at a time. With ``bucket``, each batch holds
-    instructions of about the same length: a random order sorted by length (so equal lengths stay in random
-    order), cut into batches, the full batches shuffled and a short one kept last."""
-    order = torch.randperm(len(lengths), generator=generator).tolist()
+def type_weights(examples: list[Example], balance: float) -> list[float]:
+    """Each example's sampling weight for ``train.type_balance``: (count of the commonest task type / count of
+    the example's rarest task type) ** balance, over the training split's tasks; 1 for an example without tasks."""
+    counts = Counter(task[2] for e in examples for task in e.tasks)
+    top = max(counts.values(), default=1)
+    return [max(((top / counts[task[2]]) ** balance for task in e.tasks), default=1.0) for e in examples]
+
+
+def batch_order(lengths: list[int], per_step: int, generator: torch.Generator, bucket: bool,
+                weights: list[float] | None = None) -> list[int]:
+    """The order of one epoch's examples, read ``per_step`` at a time: a random permutation, or with ``weights``
+    as many draws with replacement, each example in proportion to its weight (``type_weights``). With
+    ``bucket``, each batch holds instructions of about the same length: the random order sorted by length (so
+    equal lengths stay in random order), cut into batches, the full batches shuffled and a short one kept last."""
+    if weights is None:
+        order = torch.randperm(len(lengths), generator=generator).tolist()
+    else:
+        order = torch.multinomial(torch.tensor(weights, dtype=torch.float64), len(lengths), replacement=True,
+                                  generator=generator).tolist()
     if not bucket:
         return order
     order.sort(key=lambda i: lengths[i])  # stable: ties keep the random order
@@ -139,6 +156,9 @@ def train(cfg: Config, log=None) -> TrainResult:
     t = cfg.train
     if not t.corpus:
         raise InputError("no training corpus given", fix="set train.corpus=<corpus folder> (e.g. from `tage import tage-release`)")
+    if t.result == "averaged" and not t.average_last:
+        raise InputError("train.result=averaged needs averaged/, and train.average_last is 0",
+                         fix="set train.average_last=N (the last N epochs are averaged), or train.result=best")
     rank, world, device = setup()
     main = rank == 0
     log = log or (lambda s: print(s, file=sys.stderr)) if main else (lambda s: None)
@@ -210,6 +230,10 @@ def train(cfg: Config, log=None) -> TrainResult:
 
     per_step = t.batch_size * world
     lengths = [len(e.tokens) for e in train_ex]  # (before name swaps: a batch's lengths are close, not equal)
+    weights = type_weights(train_ex, t.type_balance) if t.type_balance > 0 else None
+    if weights is not None:
+        log(f"task types balanced (train.type_balance={t.type_balance}): the rarest-type instructions drawn "
+            f"{max(weights) / min(weights):.1f}x as often as the commonest")
     swaps = NameSwaps.build(labels, train_ex) if t.augment > 0 else None
     if swaps is not None:
         log(f"name swaps (train.augment={t.augment}): {len(swaps)} classes with more than one name")
@@ -220,7 +244,7 @@ def train(cfg: Config, log=None) -> TrainResult:
         while state["epoch"] < t.epochs:
             epoch = state["epoch"]
             g = torch.Generator().manual_seed(t.seed * 1000 + epoch)
-            order = batch_order(lengths, per_step, g, t.bucket)
+            order = batch_order(lengths, per_step, g, t.bucket, weights)
             example = epoch_examples(train_ex, swaps, t.augment, t.seed, epoch)
             if world > 1 and len(order) % per_step:  # every rank needs the same number of batches
                 order += order[: per_step - len(order) % per_step]
@@ -287,20 +311,27 @@ def train(cfg: Config, log=None) -> TrainResult:
                 break
     minutes = (time.monotonic() - start_time) / 60
     best_dev: dict = {}
-    calibration = averaged_dev = None
+    calibration = averaged_dev = model_dir = model_dev = None
     if main:
         best_entry = max(state["history"], key=lambda e: e["dev"][t.select_on]) if state["history"] else {}
         best_dev = best_entry.get("dev", {})
         log(f"stopped ({stopped}) after {state['step']} steps, {minutes:.1f} min; best dev {t.select_on} "
-            f"{state['best']:.4f}; model in {out / 'best'}")
-        if t.calibrate and cfg.model.kind == "tage" and (out / "best").is_dir():
-            calibration = calibrate_folder(out / "best", dev_gold, corpus=t.corpus, split=t.dev_split, log=log)
+            f"{state['best']:.4f} (epoch {state['best_epoch']}) in {out / 'best'}")
         if average and stopped == "epochs":  # a run stopped early may be resumed: its average is not complete
             averaged_dev = save_averaged(out / "averaged", model, average, cfg, labels, tokenizer, dev_gold, log)
+        if t.result == "averaged" and averaged_dev is not None:
+            model_dir, model_dev = out / "averaged", averaged_dev
+        elif (out / "best").is_dir():
+            if t.result == "averaged":
+                log(f"no averaged/: the run stopped ({stopped}) before its last epoch; its model is best/ "
+                    "(run the same command again to finish the schedule)")
+            model_dir, model_dev = out / "best", best_dev
+        if t.calibrate and cfg.model.kind == "tage" and model_dir is not None:
+            calibration = calibrate_folder(model_dir, dev_gold, corpus=t.corpus, split=t.dev_split, log=log)
     if world > 1:
         dist.barrier()
     return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped, calibration,
-                       averaged_dev)
+                       averaged_dev, model_dir, model_dev)
 
 
 AVERAGE_FILE = "average.safetensors"  # in last/: the running sum behind averaged/, so that a resumed run keeps it

@@ -29,7 +29,7 @@ def test_demo_script_runs(tmp_path):
     out = tmp_path / "demo"
     r = _demo(str(out))
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
-    assert "Picking" in r.stdout and (out / "model" / "best").is_dir() and (out / "evaluation.json").is_file()
+    assert "Picking" in r.stdout and (out / "model" / "averaged").is_dir() and (out / "evaluation.json").is_file()
     assert "LOAD REPORT" not in r.stdout + r.stderr  # loading the encoder says nothing a user must act on
     assert _stamp(ROOT / "demo-output") == before
 

@@ -174,7 +174,8 @@ def _corpus(tmp_path) -> Path:
     return tmp_path / "corpus"
 
 
-@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5"]], ids=["plain", "bucket+swaps"])
+@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5", "train.type_balance=0.5"]],
+                         ids=["plain", "bucket+swaps+balance"])
 def test_training_is_deterministic_and_resumes_exactly(tmp_path, recipe):
     from safetensors.torch import load_file
 
@@ -182,7 +183,7 @@ def test_training_is_deterministic_and_resumes_exactly(tmp_path, recipe):
 
     corpus = _corpus(tmp_path)
     # The linear schedule makes every step's rate differ, so a resume that lost the step count would show.
-    # The second recipe: length buckets and name swaps are drawn from (seed, epoch), so a resume sees them again.
+    # The second recipe: buckets, balanced draws and name swaps follow (seed, epoch), so a resume sees them again.
     common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.head_lr=1e-3",
               "train.epochs=2", "train.schedule=linear", "train.warmup_steps=2", *recipe]
     train(tiny_config(*common, f"train.out={tmp_path / 'a'}", "train.max_steps=5"))
@@ -219,10 +220,45 @@ def test_averaged_weights_are_the_mean_of_the_last_epochs_and_survive_a_resume(t
     assert metrics["averaged_epochs"] == 2
 
 
+def test_the_averaged_model_can_be_the_runs_model_and_a_cut_run_falls_back_to_best(tmp_path):
+    from tage_data.errors import InputError
+    from tage_model.train import train
+
+    corpus = _corpus(tmp_path)
+    common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.epochs=2",
+              "train.result=averaged"]
+    with pytest.raises(InputError, match="train.result=averaged needs averaged/"):
+        train(tiny_config(*common, f"train.out={tmp_path / 'a'}"))
+    assert not (tmp_path / "a").exists()  # refused before anything was written
+    lines: list[str] = []
+    cut = train(tiny_config(*common, "train.average_last=2", "train.max_steps=1", f"train.out={tmp_path / 'b'}"),
+                log=lines.append)
+    assert cut.model == tmp_path / "b" / "best" and cut.model_dev == cut.best_dev
+    assert any("no averaged/" in line and "its model is best/" in line for line in lines)
+    r = train(tiny_config(*common, "train.average_last=2", f"train.out={tmp_path / 'b'}"))  # resumed to the end
+    assert r.model == tmp_path / "b" / "averaged" and r.model_dev == r.averaged_dev
+    cal = json.loads((r.model / "calibration.json").read_text())  # the run's model is the one calibrated
+    assert cal["fitted_on"]["split"] == "dev"
+    with pytest.raises(InputError, match="train.result must be one of best, averaged"):
+        tiny_config("train.result=last")
+
+
 def _cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     env = {"PYTHONPATH": str(ROOT), "HF_HUB_OFFLINE": "1", "PATH": "/usr/bin:/bin", "COLUMNS": "200"}
     return subprocess.run([sys.executable, "-m", "tage_data.cli", *args], capture_output=True, text=True,
                           env=env, cwd=cwd, timeout=300)
+
+
+def test_train_cli_names_the_runs_model(tmp_path):
+    corpus = _corpus(tmp_path)
+    res = _cli("train", "encoder.name=tiny", "model.hidden=32", "model.attention=16", "model.type_dim=8",
+               f"train.corpus={corpus}", f"train.out={tmp_path / 'run'}", "train.batch_size=4", "train.epochs=2",
+               "train.progress=false", "train.calibrate=false", "train.average_last=2", "train.result=averaged")
+    assert res.returncode == 0, res.stderr
+    assert f"model in {tmp_path / 'run' / 'averaged'} (mean of the last 2 epochs): dev F1" in " ".join((res.stdout + res.stderr).split())
+    bad = _cli("train", "encoder.name=tiny", f"train.corpus={corpus}", f"train.out={tmp_path / 'bad'}",
+               "train.result=averaged")
+    assert bad.returncode == 2 and "train.average_last" in bad.stderr + bad.stdout and "Traceback" not in bad.stderr
 
 
 def test_evaluate_cli_on_a_prediction_file(tmp_path):
@@ -289,6 +325,9 @@ def test_config_file_overrides_and_errors(tmp_path):
     with pytest.raises(InputError, match="model.span_detector must be one of per_step, shared, not 'once'"):
         load_config(None, ["model.span_detector=once"])
     assert load_config(None, ["train.augment=1", "train.bucket=true"]).train.augment == 1.0
+    with pytest.raises(InputError, match="train.type_balance is an exponent, 0 \\(off\\) or more, not -1"):
+        load_config(None, ["train.type_balance=-1"])
+    assert load_config(None, ["train.type_balance=1"]).train.type_balance == 1.0
     bad = tmp_path / "c.toml"
     bad.write_text("[train\nlr=1")
     with pytest.raises(InputError, match="not valid TOML"):

@@ -24,7 +24,8 @@ def train(
 
     cfg = load_config(config, overrides or [])
     result = run(cfg)
-    if result.best_dev:
-        d = result.best_dev
-        msg.good(f"best dev (epoch {result.best_epoch}): F1 {d['f1']:.4f}, with grounding {d['f1_grounded']:.4f}; "
-                 f"model in {Path(cfg.train.out) / 'best'}")
+    if result.model is not None and result.model_dev:
+        d = result.model_dev
+        which = (f"mean of the last {cfg.train.average_last} epochs" if result.model.name == "averaged"
+                 else f"best dev epoch {result.best_epoch}")
+        msg.good(f"model in {result.model} ({which}): dev F1 {d['f1']:.4f}, with grounding {d['f1_grounded']:.4f}")

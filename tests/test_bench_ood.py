@@ -1,0 +1,42 @@
+"""benchmarks/bench_ood.py's re-weighting of household test to the release's mix of task types."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("bench_ood", ROOT / "benchmarks" / "bench_ood.py")
+bench_ood = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench_ood)
+
+
+def _scores(per_type: dict[str, tuple[int, int, int]]) -> dict:
+    """per_task_type as tage_data.scoring writes it, from {type: (tp, pred, gold)} (the same in both layers)."""
+    layer = lambda tp, pred, gold: {"tp": tp, "pred": pred, "gold": gold}  # noqa: E731
+    return {"per_task_type": {k: {"without_grounding": layer(*v), "with_grounding": layer(*v)}
+                              for k, v in per_type.items()}}
+
+
+def test_the_same_mix_gives_the_plain_micro_f1():
+    s = _scores({"picking": (8, 10, 10), "searching": (1, 4, 5)})
+    tp, pred, gold = 9, 14, 15
+    p, r = tp / pred, tp / gold
+    assert bench_ood.reweighted(s, s) == pytest.approx((2 * p * r / (p + r),) * 2)
+
+
+def test_a_mix_of_mostly_easy_types_scores_what_the_easy_types_score():
+    household = _scores({"picking": (9, 10, 10), "searching": (2, 10, 10)})  # half and half
+    release = _scores({"picking": (0, 0, 90), "searching": (0, 0, 10)})  # 9 to 1 (only the gold counts matter)
+    f1, _ = bench_ood.reweighted(household, release)
+    # picking weighs 0.9 / 0.5, searching 0.1 / 0.5: tp 16.2 + 0.4, pred 18 + 2, gold 18 + 2
+    assert f1 == pytest.approx(16.6 / 20)
+    assert f1 > bench_ood.reweighted(household, household)[0]
+
+
+def test_types_the_reference_lacks_drop_out():
+    household = _scores({"picking": (9, 10, 10), "cutting": (0, 5, 5)})
+    release = _scores({"picking": (0, 0, 50)})
+    assert bench_ood.reweighted(household, release) == pytest.approx((0.9, 0.9))
