@@ -64,10 +64,6 @@ class TrainConfig:
     # (release train: 1,529 word steps an epoch against 778; 0.65x the time of a step). Changes which instructions
     # share a batch, so it is a recipe choice, not a speed setting.
     bucket: bool = False
-    # Draw each epoch's instructions with replacement, in proportion to (count of the commonest task type / count
-    # of the instruction's rarest type) ** type_balance: 0 takes every instruction once (a permutation), 0.5 draws
-    # an instruction whose rarest type is 25 times rarer 5 times as often. The epoch keeps its number of batches.
-    type_balance: float = 0.0
     # Probability that a grounded object or location name of a training instruction is swapped, in that epoch,
     # for another name of the same class: a synonym from the detector vocabulary's lexicons (its own and those
     # of vocabularies that map from it, e.g. alfred-objects for tage-release) or a name the training split
@@ -167,8 +163,6 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         statuses_of(value, where)
     if dotted == "train.average_last" and value < 0:
         raise InputError(f"train.average_last must be 0 (off) or a number of epochs, not {value!r}", file=where)
-    if dotted == "train.type_balance" and value < 0:
-        raise InputError(f"train.type_balance is an exponent, 0 (off) or more, not {value!r}", file=where)
     if dotted == "train.augment" and not 0.0 <= value <= 1.0:
         raise InputError(f"train.augment is a probability, from 0 (off) to 1, not {value!r}", file=where)
     setattr(part, key, value)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import math
 import random
-from collections import Counter
 import sys
 import time
 from dataclasses import dataclass
@@ -36,7 +35,7 @@ from tage_data.corpus import iter_records
 from .augment import NameSwaps, epoch_examples
 from .checkpoint import build_model, init_from, save_model, write_json
 from .config import Config, statuses_of
-from .data import Example, Labels, collate, load_examples
+from .data import Labels, collate, load_examples
 from .distributed import setup
 from .encoders import load_encoder, load_tokenizer
 
@@ -73,25 +72,11 @@ def _optimizer(model, cfg: Config) -> torch.optim.AdamW:
         return torch.optim.AdamW(groups, weight_decay=cfg.train.weight_decay)
 
 
-def type_weights(examples: list[Example], balance: float) -> list[float]:
-    """Each example's sampling weight for ``train.type_balance``: (count of the commonest task type / count of
-    the example's rarest task type) ** balance, over the training split's tasks; 1 for an example without tasks."""
-    counts = Counter(task[2] for e in examples for task in e.tasks)
-    top = max(counts.values(), default=1)
-    return [max(((top / counts[task[2]]) ** balance for task in e.tasks), default=1.0) for e in examples]
-
-
-def batch_order(lengths: list[int], per_step: int, generator: torch.Generator, bucket: bool,
-                weights: list[float] | None = None) -> list[int]:
-    """The order of one epoch's examples, read ``per_step`` at a time: a random permutation, or with ``weights``
-    as many draws with replacement, each example in proportion to its weight (``type_weights``). With
-    ``bucket``, each batch holds instructions of about the same length: the random order sorted by length (so
-    equal lengths stay in random order), cut into batches, the full batches shuffled and a short one kept last."""
-    if weights is None:
-        order = torch.randperm(len(lengths), generator=generator).tolist()
-    else:
-        order = torch.multinomial(torch.tensor(weights, dtype=torch.float64), len(lengths), replacement=True,
-                                  generator=generator).tolist()
+def batch_order(lengths: list[int], per_step: int, generator: torch.Generator, bucket: bool) -> list[int]:
+    """The order of one epoch's examples, read ``per_step`` at a time. With ``bucket``, each batch holds
+    instructions of about the same length: a random order sorted by length (so equal lengths stay in random
+    order), cut into batches, the full batches shuffled and a short one kept last."""
+    order = torch.randperm(len(lengths), generator=generator).tolist()
     if not bucket:
         return order
     order.sort(key=lambda i: lengths[i])  # stable: ties keep the random order
@@ -230,10 +215,6 @@ def train(cfg: Config, log=None) -> TrainResult:
 
     per_step = t.batch_size * world
     lengths = [len(e.tokens) for e in train_ex]  # (before name swaps: a batch's lengths are close, not equal)
-    weights = type_weights(train_ex, t.type_balance) if t.type_balance > 0 else None
-    if weights is not None:
-        log(f"task types balanced (train.type_balance={t.type_balance}): the rarest-type instructions drawn "
-            f"{max(weights) / min(weights):.1f}x as often as the commonest")
     swaps = NameSwaps.build(labels, train_ex) if t.augment > 0 else None
     if swaps is not None:
         log(f"name swaps (train.augment={t.augment}): {len(swaps)} classes with more than one name")
@@ -244,7 +225,7 @@ def train(cfg: Config, log=None) -> TrainResult:
         while state["epoch"] < t.epochs:
             epoch = state["epoch"]
             g = torch.Generator().manual_seed(t.seed * 1000 + epoch)
-            order = batch_order(lengths, per_step, g, t.bucket, weights)
+            order = batch_order(lengths, per_step, g, t.bucket)
             example = epoch_examples(train_ex, swaps, t.augment, t.seed, epoch)
             if world > 1 and len(order) % per_step:  # every rank needs the same number of batches
                 order += order[: per_step - len(order) % per_step]
@@ -323,8 +304,8 @@ def train(cfg: Config, log=None) -> TrainResult:
             model_dir, model_dev = out / "averaged", averaged_dev
         elif (out / "best").is_dir():
             if t.result == "averaged":
-                log(f"no averaged/: the run stopped ({stopped}) before its last epoch; its model is best/ "
-                    "(run the same command again to finish the schedule)")
+                again = " (run the same command again to finish the schedule)" if stopped != "early_stopping" else ""
+                log(f"no averaged/: the run stopped ({stopped}) before its last epoch; its model is best/{again}")
             model_dir, model_dev = out / "best", best_dev
         if t.calibrate and cfg.model.kind == "tage" and model_dir is not None:
             calibration = calibrate_folder(model_dir, dev_gold, corpus=t.corpus, split=t.dev_split, log=log)

@@ -1,5 +1,4 @@
-"""Length-bucketed batches, task-type balancing and name swaps (train.bucket, train.type_balance, train.augment):
-what they change and what they keep."""
+"""Length-bucketed batches and name swaps (train.bucket, train.augment): what they change and what they keep."""
 
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ torch = pytest.importorskip("torch")
 
 from tage_model.augment import NameSwaps, chunks  # noqa: E402
 from tage_model.data import Example, Labels  # noqa: E402
-from tage_model.train import batch_order, type_weights  # noqa: E402
+from tage_model.train import batch_order  # noqa: E402
 
 LABELS = Labels.default("tage-release@1")
 B = {name: LABELS.tags.index(f"B-{name}") for name in ("cup", "table", "chair", "sofa")}
@@ -41,40 +40,6 @@ def test_without_buckets_the_order_is_the_plain_permutation():
     lengths = list(range(40))
     assert batch_order(lengths, 8, torch.Generator().manual_seed(3), bucket=False) == \
         torch.randperm(40, generator=torch.Generator().manual_seed(3)).tolist()
-
-
-def _with_tasks(*types: int) -> Example:
-    return Example(["w"] * 3, [(0, 0, t) for t in types], [[] for _ in types], [0, 0, 0])
-
-
-def test_type_weights_follow_the_rarest_task_type_of_each_instruction():
-    examples = [_with_tasks(1)] * 16 + [_with_tasks(2)] * 4 + [_with_tasks(1, 3), _with_tasks()]
-    # counts: type 1: 17, type 2: 4, type 3: 1
-    w = type_weights(examples, 0.5)
-    assert w[0] == pytest.approx(1.0) and w[16] == pytest.approx((17 / 4) ** 0.5)
-    assert w[20] == pytest.approx(17 ** 0.5)  # its rarest type decides
-    assert w[21] == 1.0  # no tasks
-    assert type_weights(examples, 0.0) == [1.0] * len(examples)
-
-
-@settings(max_examples=30, deadline=None)
-@given(st.lists(st.integers(1, 20), min_size=1, max_size=60), st.integers(0, 10_000), st.booleans())
-def test_weighted_orders_keep_the_epoch_length_and_draw_only_positive_weights(lengths, seed, bucket):
-    weights = [float(i % 3) for i in range(len(lengths))]  # every third example weighs 0
-    weights[0] = 1.0
-    order = batch_order(lengths, 4, torch.Generator().manual_seed(seed), bucket, weights)
-    assert len(order) == len(lengths) and all(weights[i] > 0 for i in order)
-    again = batch_order(lengths, 4, torch.Generator().manual_seed(seed), bucket, weights)
-    assert again == order  # drawn from the (seed, epoch) generator, so a resumed run sees the same epoch
-
-
-def test_balanced_draws_raise_the_rare_types_share():
-    examples = [_with_tasks(1)] * 90 + [_with_tasks(2)] * 10
-    lengths = [3] * 100
-    w = type_weights(examples, 1.0)  # 1: the two types drawn equally often in expectation
-    drawn = [i for s in range(20) for i in batch_order(lengths, 10, torch.Generator().manual_seed(s), False, w)]
-    share = sum(i >= 90 for i in drawn) / len(drawn)
-    assert 0.4 < share < 0.6  # against 0.1 unbalanced
 
 
 def test_names_come_from_the_vocabulary_the_lexicons_that_map_onto_it_and_the_training_split():

@@ -174,8 +174,7 @@ def _corpus(tmp_path) -> Path:
     return tmp_path / "corpus"
 
 
-@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5", "train.type_balance=0.5"]],
-                         ids=["plain", "bucket+swaps+balance"])
+@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5"]], ids=["plain", "bucket+swaps"])
 def test_training_is_deterministic_and_resumes_exactly(tmp_path, recipe):
     from safetensors.torch import load_file
 
@@ -183,7 +182,7 @@ def test_training_is_deterministic_and_resumes_exactly(tmp_path, recipe):
 
     corpus = _corpus(tmp_path)
     # The linear schedule makes every step's rate differ, so a resume that lost the step count would show.
-    # The second recipe: buckets, balanced draws and name swaps follow (seed, epoch), so a resume sees them again.
+    # The second recipe: length buckets and name swaps are drawn from (seed, epoch), so a resume sees them again.
     common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.head_lr=1e-3",
               "train.epochs=2", "train.schedule=linear", "train.warmup_steps=2", *recipe]
     train(tiny_config(*common, f"train.out={tmp_path / 'a'}", "train.max_steps=5"))
@@ -325,9 +324,6 @@ def test_config_file_overrides_and_errors(tmp_path):
     with pytest.raises(InputError, match="model.span_detector must be one of per_step, shared, not 'once'"):
         load_config(None, ["model.span_detector=once"])
     assert load_config(None, ["train.augment=1", "train.bucket=true"]).train.augment == 1.0
-    with pytest.raises(InputError, match="train.type_balance is an exponent, 0 \\(off\\) or more, not -1"):
-        load_config(None, ["train.type_balance=-1"])
-    assert load_config(None, ["train.type_balance=1"]).train.type_balance == 1.0
     bad = tmp_path / "c.toml"
     bad.write_text("[train\nlr=1")
     with pytest.raises(InputError, match="not valid TOML"):
