@@ -126,7 +126,7 @@ def main() -> None:
                       f"{r['best_epoch']}): these figures are not the recipe's; run again without --minutes", flush=True)
             if "test_averaged" in r:
                 ta, da = r["test_averaged"], r["dev_averaged"]
-                print(f"  averaged weights: test F1 {ta['f1']:.3f} / grounded {ta['f1_grounded']:.3f}  "
+                print(f"  averaged weights (averaged/, tage.toml's train.result): test F1 {ta['f1']:.3f} / grounded {ta['f1_grounded']:.3f}  "
                       f"(dev {da['f1']:.3f} / {da['f1_grounded']:.3f})", flush=True)
 
     print(f"\nmachine: {platform.platform()}, {platform.processor() or platform.machine()}")

@@ -11,8 +11,8 @@ Scores each model (strict F1 of the paper, without and with grounding; tage_data
   tokens match no instruction of any release split: the commands the release did not take.
 
 and prints each gap to the release test; also household test re-weighted to the release test's mix of task
-types (``reweighted``): the household corpus covers the rare types about evenly, the release mostly four. The HuRIC figure measures the model *and* the converter: the
-converter's own agreement with the release's annotation on the ~250 commands both have
+types (``reweighted``): the household corpus covers the rare types about evenly, the release mostly four. The
+HuRIC figure measures the model *and* the converter: the converter's own agreement with the release's annotation on the ~250 commands both have
 (benchmarks/huric_vs_release.py, arguments F1) is printed beside it as the ceiling a perfect tagE-style
 model would reach there. Needs ../shared (the release, HuRIC); skips cleanly when absent. One thread by
 default (the machine is shared); CPU flags and load are printed with the figures.
@@ -70,8 +70,8 @@ def converter_ceiling(release: list, huric_all: list) -> float:
 def reweighted(scores: dict, reference: dict) -> tuple[float, float]:
     """Strict F1 (without, with grounding) of ``scores`` had its gold arguments come in ``reference``'s mix of task
     types: each type's hits, predictions and gold are scaled by (its share in the reference) / (its share here).
-    The household corpus was written to cover every task type about evenly, while the release is two thirds
-    motion, placing, picking and rotation, so its rare types (which score lowest) weigh far more in household
+    The household corpus was written to cover every task type about evenly, while the release is three quarters
+    motion, rotation, placing and picking, so its rare types (which score lowest) weigh far more in household
     test. This separates new wording from a new mix of types. (A prediction counts under its predicted type, a
     hit and a gold argument under the gold one, as in ``tage evaluate``'s per-type table.)"""
     out = []

@@ -4,8 +4,11 @@
 
 Layout of ``train.out``::
 
-    config.json   the resolved configuration          best/   the best model on dev (a model folder)
-    history.json  loss, rates, dev scores per epoch   last/   the latest state, to resume from
+    config.json   the resolved configuration          best/      the best model on dev (a model folder)
+    history.json  loss, rates, dev scores per epoch   averaged/  the mean of the last epochs (train.average_last)
+                                                      last/      the latest state, to resume from
+
+``train.result`` names which of best/ and averaged/ is the run's model (the one calibrated and reported).
 
 ``last/`` holds the model folder plus ``optimizer.safetensors`` and ``trainer.json`` (epoch, batch, step,
 best score, RNG state); running the same command again resumes from it. Shuffling uses a generator
