@@ -115,7 +115,8 @@ def main() -> None:
     sets = test_sets(release, huric_all)
     ceiling = converter_ceiling(release, huric_all)
     mixed = "household test, release's type mix"
-    results: dict[str, list[tuple[float, float]]] = {name: [] for name in [*sets, mixed]}
+    sizes = {**{name: len(gold) for name, gold in sets.items()}, mixed: len(sets["household test"])}
+    results: dict[str, list[tuple[float, float]]] = {name: [] for name in sizes}
     for folder in args.model:
         parser = Parser.from_pretrained(folder, threads=args.threads, precision="float32")
         scores = {}
@@ -134,8 +135,7 @@ def main() -> None:
     for name, rows in results.items():
         f1, g1 = [r[0] for r in rows], [r[1] for r in rows]
         gap = f"{statistics.mean(f1) - ref[0]:+.3f} / {statistics.mean(g1) - ref[1]:+.3f}"
-        n = len(sets.get(name, sets["household test"]))
-        print(f"{name:<36} {n:>5}  {fmt(f1):<14} {fmt(g1):<14} {gap}")
+        print(f"{name:<36} {sizes[name]:>5}  {fmt(f1):<14} {fmt(g1):<14} {gap}")
     print(f"(HuRIC: the converter itself agrees with the release annotation at arguments F1 {ceiling:.3f} on the "
           f"commands both have; {len(args.model)} model(s), float32, {args.threads} thread(s); CPU flags: "
           f"{cpu_flags()}; load average {os.getloadavg()[0]:.2f})")
