@@ -1,7 +1,7 @@
 """Inference speed of a trained model, and of its encoder alone in the same run: ms per instruction at batch 1,
 instructions/s batched, and the two ratios of issue 16.
 
-    .venv/bin/python benchmarks/bench_inference.py --model MODEL [--repeat 3] [--n 200] [--threads 2 1]
+    .venv/bin/python benchmarks/bench_inference.py --model MODEL [--repeat 3] [--n 200] [--threads 2 1] [--parts]
 
 MODEL is a model folder `tage train` wrote (its ``best/`` sub-folder): ``OUT/tage-seed13/best`` after
 ``benchmarks/bench_model_train.py --out OUT`` (the default, ``runs/bench-train/tage-seed13/best`` in the
@@ -22,6 +22,11 @@ a busy neighbour slows both alike. Printed ratios: whole parse ÷ encoder alone 
 rate ÷ encoder-alone rate (batched; target ≥ 0.8). Every figure line ends with the CPU's flags (AMX,
 AVX-512, AVX512_BF16 from /proc/cpuinfo), as absolute times differ about 4x between CPUs. ``--repeat`` runs
 the whole set again, so the spread between repetitions shows how noisy the machine was.
+
+``--parts`` also prints where a parse's time goes, in ms per instruction at batch 1 and batched: tokenising and
+collating, the encoder, each decoder's once-per-decoding part of the BiLSTM's input gates ("prepare"), its
+attention, LSTM cell and span detector (its BiLSTM apart) and the rest of its steps, the grounding tags, building the Instruction objects, and how many decoder steps an instruction
+takes. Timers around those calls (:class:`PartTimer`), in a separate pass after the ratios.
 """
 
 from __future__ import annotations
@@ -72,6 +77,111 @@ def encoder_alone(parser, texts: list[str]) -> None:
         bert(input_ids=enc["input_ids"], attention_mask=enc["attention_mask"]).last_hidden_state
 
 
+class PartTimer:
+    """Wall time summed over the calls of named parts of a :class:`~tage_model.predict.Parser`'s parse.
+
+    Wraps module ``forward`` methods and functions while active (``with PartTimer(parser) as parts:``) and puts
+    them back after; nested parts are timed inside their parent, so :meth:`table` reports what is left of a
+    parent once its timed children are taken out ("rest")."""
+
+    # (name, parent, owner path, attribute): owner "model" is parser.model, "predict" / "model_module" modules.
+    PARTS = (
+        ("tokenise + collate", "parse", "predict", "collate"),
+        ("encoder", "model.parse", "model", "encode"),
+        ("task decoder", "model.parse", "model", "decode_tasks"),
+        ("task: prepare", "task decoder", "model.task_spans", "prepare"),
+        ("task: attention", "task decoder", "model.task_attention", "forward"),
+        ("task: LSTM cell", "task decoder", "model.task_cell", "forward"),
+        ("task: span detector", "task decoder", "model.task_spans", "forward"),
+        ("task: BiLSTM", "task: span detector", "model.task_spans.lstm", "forward"),
+        ("argument decoder", "model.parse", "model", "decode_arguments"),
+        ("argument: prepare", "argument decoder", "model.arg_spans", "prepare"),
+        ("argument: attention", "argument decoder", "model.arg_attention", "forward"),
+        ("argument: LSTM cell", "argument decoder", "model.arg_cell", "forward"),
+        ("argument: span detector", "argument decoder", "model.arg_spans", "forward"),
+        ("argument: BiLSTM", "argument: span detector", "model.arg_spans.lstm", "forward"),
+        ("grounding tags", "model.parse", "model_module", "bio_tags"),
+        ("model.parse", "parse", "model", "parse"),
+        ("build Instructions", "parse", "predict", "to_instruction"),
+    )
+
+    def __init__(self, parser):
+        import tage_model.model as model_module
+        import tage_model.predict as predict
+
+        self.roots = {"model": parser.model, "predict": predict, "model_module": model_module}
+        self.seconds: dict[str, float] = {}
+        self.calls: dict[str, int] = {}
+        self._saved: list[tuple[object, str, object, bool]] = []
+
+    def _owner(self, path: str):
+        root, *rest = path.split(".")
+        obj = self.roots[root]
+        for name in rest:
+            obj = getattr(obj, name, None)
+        return obj
+
+    def __enter__(self) -> "PartTimer":
+        for name, _, path, attr in self.PARTS:
+            owner = self._owner(path)
+            if owner is None or not hasattr(owner, attr):
+                continue  # e.g. the shared span detector's prepare-time BiLSTM, or a baseline model
+            original, own = getattr(owner, attr), attr in vars(owner)
+            self._saved.append((owner, attr, vars(owner).get(attr), own))
+            setattr(owner, attr, self._timed(name, original))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for owner, attr, before, own in reversed(self._saved):
+            if own:
+                setattr(owner, attr, before)
+            else:
+                delattr(owner, attr)  # the instance attribute hid the class's method
+        self._saved.clear()
+
+    def _timed(self, name, fn):
+        def timed_call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+                self.calls[name] = self.calls.get(name, 0) + 1
+        return timed_call
+
+    def table(self, whole_seconds: float, n: int) -> list[tuple[str, float, float]]:
+        """(part, ms per instruction, calls per instruction) in the order of PARTS, each parent followed by its
+        children and its "rest"; the first row is the whole parse."""
+        children: dict[str, list[str]] = {}
+        for name, parent, _, _ in self.PARTS:
+            if name in self.seconds:
+                children.setdefault(parent, []).append(name)
+        rows = [("whole parse", whole_seconds * 1000 / n, 1.0)]
+
+        def walk(parent: str, depth: int, total: float) -> None:
+            kids = children.get(parent, [])
+            for kid in kids:
+                rows.append(("  " * depth + kid, self.seconds[kid] * 1000 / n, self.calls[kid] / n))
+                walk(kid, depth + 1, self.seconds[kid])
+            if kids:
+                rest = total - sum(self.seconds[k] for k in kids)
+                rows.append(("  " * depth + "rest", rest * 1000 / n, float("nan")))
+
+        walk("parse", 1, whole_seconds)
+        return rows
+
+
+def print_parts(parser, texts: list[str], n: int, batch: int, label: str, flags: str) -> None:
+    """Where the time of a batch-1 and of a batched parse goes (:class:`PartTimer`)."""
+    for mode, run, count in (("batch 1", lambda: [parser.parse(t) for t in texts[:n]], min(n, len(texts))),
+                             (f"batch {batch}", lambda: parser.parse_many(texts, None, batch), len(texts))):
+        with PartTimer(parser) as parts:
+            whole = timed(run)
+        print(f"{label} {mode}, where the time goes (ms per instruction; calls per instruction) [{flags}]")
+        for name, ms, calls in parts.table(whole, count):
+            print(f"    {name:<32} {ms:7.2f}" + ("" if calls != calls else f"   {calls:5.2f}"))
+
+
 def timed(fn, *args) -> float:
     t0 = time.perf_counter()
     fn(*args)
@@ -87,6 +197,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, nargs="+", default=[2, 1])
     ap.add_argument("--precision", nargs="+", default=None, help="default: float32, and bfloat16 where native")
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--parts", action="store_true", help="also print where a parse's time goes, part by part")
     args = ap.parse_args()
 
     release = SHARED / "corpora" / "tage-release" / "data" / "test.csv"
@@ -139,6 +250,8 @@ def main() -> None:
                 print(f"{label} batch {args.batch}: whole parse {parse_rate:.0f} instructions/s; encoder alone "
                       f"{encoder_rate:.0f}/s; whole-parse rate / encoder-alone rate {parse_rate / encoder_rate:.2f} "
                       f"[{flags}]", flush=True)
+                if args.parts:
+                    print_parts(parser, texts, args.n, args.batch, label, flags)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from .corpus import Record
 from .errors import InputError
 from .inventory import DEFAULT_VOCABULARY
 from .model import Instruction
-from .scoring import NONE, Row, Scores, row_from_instruction, row_from_seq2seq, score_inventory_rows
+from .scoring import NONE, Row, Scores, grounding_error, row_from_instruction, row_from_seq2seq, score_inventory_rows
 from .reading import iter_instruction_records, sources
 
 
@@ -128,6 +128,7 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
             t.add_row(name, f"{x['precision']:.4f}", f"{x['recall']:.4f}", f"{x['f1']:.4f}",
                       str(x["tp"]), str(x["pred"]), str(x["gold"]))
     console.print(t)
+    _render_grounding(scores, console)
     if per_type:
         for title, key in (("per task type (arguments inside tasks of the type); +g: with grounding", "per_task_type"),
                            ("per argument type; +g: with grounding", "per_argument_type")):
@@ -157,6 +158,31 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
             wrong = sorted(((n, p) for p, n in row.items() if p != g), reverse=True)[:3]
             ct.add_row(g, str(row.get(g, 0)), str(sum(row.values())), ", ".join(f"{p}: {n}" for n, p in wrong))
         console.print(ct)
+
+
+def _render_grounding(scores: Scores, console, top: int = 5) -> None:
+    """Why "with grounding" scores lower: the grounding of the arguments that hit without it."""
+    from collections import Counter
+
+    from rich.table import Table
+
+    g = scores.grounding_summary()
+    n = g["hit_without_grounding"]
+    if not n or g["right"] == n:
+        return
+    t = Table(title=f"grounding of the {n} arguments hit without grounding", title_justify="left")
+    for c in ("", "arguments", "share", "most frequent (gold -> predicted: count)"):
+        t.add_column(c, justify="right" if c in ("arguments", "share") else "left")
+    labels = {"right": "gold grounding", "missed": "missed (unk, gold names a class)",
+              "spurious": "spurious (a class, gold unk)", "wrong_class": "another class"}
+    pairs: dict[str, Counter] = {kind: Counter() for kind in labels}
+    for (_, gold, pred), count in scores.grounding.items():
+        pairs[grounding_error(gold, pred)][(gold, pred)] += count
+    for kind, label in labels.items():
+        shown = sorted(pairs[kind].items(), key=lambda x: (-x[1], x[0]))[:top] if kind != "right" else []
+        t.add_row(label, str(g[kind]), f"{g[kind] / n:.1%}",
+                  ", ".join(f"{gold} -> {pred}: {count}" for (gold, pred), count in shown))
+    console.print(t)
 
 
 def confusion_matrix(scores: Scores) -> tuple[list[str], list[list[int]]]:

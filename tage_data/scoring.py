@@ -185,6 +185,8 @@ class Scores:
     span_all_grounded: PRF = field(default_factory=PRF)
     span_available: bool = True
     confusion: Counter = field(default_factory=Counter)  # (gold type, pred type) -> count
+    # The arguments hit without grounding, by grounding: (phrase, gold grounding, predicted grounding) -> count.
+    grounding: Counter = field(default_factory=Counter)
 
     def as_dict(self) -> dict:
         out = {"instructions": self.instructions,
@@ -201,7 +203,55 @@ class Scores:
             out["span_exact"] = {"tasks": self.span_tasks.as_dict(), "tasks_and_arguments": self.span_all.as_dict(),
                                  "tasks_and_arguments_grounded": self.span_all_grounded.as_dict()}
         out["confusion"] = [{"gold": g, "pred": p, "count": n} for (g, p), n in sorted(self.confusion.items())]
+        out["grounding"] = self.grounding_summary()
         return out
+
+    def grounding_summary(self, top: int = 20) -> dict:
+        """Where the grounded F1 loses to the plain one: of the arguments hit without grounding, how many have
+        the gold grounding, how many have ``unk`` where gold names a class (missed), a class where gold says
+        ``unk`` (spurious), or another class; and the most frequent (gold, predicted) pairs among the errors."""
+        kinds = Counter()
+        pairs = Counter()
+        for (_, g, p), n in self.grounding.items():
+            kinds[grounding_error(g, p)] += n
+            if g != p:
+                pairs[(g, p)] += n
+        return {"hit_without_grounding": sum(kinds.values()), **{k: kinds[k] for k in GROUNDING_KINDS},
+                "most_frequent_errors": [{"gold": g, "pred": p, "count": n} for (g, p), n in
+                                         sorted(pairs.items(), key=lambda x: (-x[1], x[0]))[:top]]}
+
+
+GROUNDING_KINDS = ("right", "missed", "spurious", "wrong_class")
+
+
+def grounding_error(gold: str, pred: str, unknown: str = "unk") -> str:
+    """What kind of grounding a hit argument has: one of :data:`GROUNDING_KINDS`."""
+    if gold == pred:
+        return "right"
+    if pred == unknown:
+        return "missed"
+    return "spurious" if gold == unknown else "wrong_class"
+
+
+def _compare_grounding(gold: Seq2SeqTask, pred: Seq2SeqTask, out: Counter, known_args: frozenset[str] | None) -> None:
+    """Pair the arguments of two matched tasks by (type, phrase), equal groundings first, and count each pair's
+    (phrase, gold grounding, predicted grounding): the same pairs as the hits without grounding."""
+    golds: dict[tuple, Counter] = {}
+    preds: dict[tuple, Counter] = {}
+    for a in gold.arguments:
+        golds.setdefault(_arg_key(a, False), Counter())[a.grounding] += 1
+    for a in pred.arguments:
+        if known_args is None or a.type in known_args:
+            preds.setdefault(_arg_key(a, False), Counter())[a.grounding] += 1
+    for key, p in preds.items():
+        g = golds.get(key)
+        if not g:
+            continue
+        same = g & p
+        for name, n in same.items():
+            out[(key[1], name, name)] += n
+        for gg, pg in zip(sorted((g - same).elements()), sorted((p - same).elements())):
+            out[(key[1], gg, pg)] += 1
 
 
 def _per(table: dict[str, list[PRF]], key: str, grounded: bool) -> PRF:
@@ -223,6 +273,8 @@ def score_row(gold: Row, pred: Row, scores: Scores, known_tasks: frozenset[str] 
             for a in t.arguments:
                 _per(scores.per_argument_type, a.type, grounded).pred += 1
         for g, p in match_tasks(gold.tasks, pred.tasks, grounded, known_tasks, known_args):
+            if not grounded:
+                _compare_grounding(gold.tasks[g], pred.tasks[p], scores.grounding, known_args)
             hits = _hits(gold.tasks[g], pred.tasks[p], grounded, known_args)
             row.tp += sum(hits.values())
             _per(scores.per_task_type, gold.tasks[g].type, grounded).tp += sum(hits.values())

@@ -209,3 +209,36 @@ def test_case_does_not_matter():
 def test_spans_must_line_up_with_the_tasks():
     with pytest.raises(ValueError, match="spans do not line up"):
         Row("r", (G[0].task,), spans=(Spans((0, 0), ()),))
+
+
+def test_grounding_breakdown_names_each_kind_of_grounding_error():
+    gold = [task("placing", "put", ("theme", "book", "book"), ("goal", "table", "table"), ("theme", "pen", "unk"),
+                 ("source", "shelf", "shelf"))]
+    pred = [task("placing", "put", ("theme", "book", "book"), ("goal", "table", "unk"), ("theme", "pen", "cup"),
+                 ("source", "shelf", "table"), ("goal", "floor", "unk"))]
+    g = one(gold, pred).as_dict()["grounding"]
+    assert (g["hit_without_grounding"], g["right"], g["missed"], g["spurious"], g["wrong_class"]) == (4, 1, 1, 1, 1)
+    assert {(e["gold"], e["pred"]) for e in g["most_frequent_errors"]} == {("table", "unk"), ("unk", "cup"),
+                                                                          ("shelf", "table")}
+
+
+def test_grounding_breakdown_pairs_equal_groundings_first():
+    # Two gold arguments with the same type and phrase: the prediction that agrees is paired with its twin,
+    # whatever the order, so one is right and one is another class.
+    gold = [task("placing", "put", ("theme", "cup", "cup"), ("theme", "cup", "mug"))]
+    for pred_groundings in (("bowl", "mug"), ("mug", "bowl")):
+        pred = [task("placing", "put", *[("theme", "cup", x) for x in pred_groundings])]
+        g = one(gold, pred).as_dict()["grounding"]
+        assert (g["right"], g["wrong_class"]) == (1, 1)
+
+
+@settings(max_examples=150, deadline=None)
+@given(rows, rows)
+def test_grounding_breakdown_covers_the_hits_without_grounding(gold, pred):
+    s = one(gold, pred, spans=False).as_dict()
+    g = s["grounding"]
+    assert g["hit_without_grounding"] == s["strict"]["tp"]
+    assert g["right"] + g["missed"] + g["spurious"] + g["wrong_class"] == g["hit_without_grounding"]
+    # "right" is the grounded hits of the task pairing made without grounding; the grounded score picks the
+    # pairing with the most grounded hits, so it can only be higher.
+    assert g["right"] <= s["strict_grounded"]["tp"]
