@@ -46,7 +46,7 @@ class BioTagger(nn.Module):
         mask, n = batch.word_mask, batch.word_mask.sum()
         loss_t = _nll(F.log_softmax(task, -1), batch.task_bio, mask) / n
         loss_a = _nll(F.log_softmax(arg, -1), batch.arg_bio, mask) / n
-        loss_g = _nll(F.log_softmax(ground, -1), batch.tags, mask) / n
+        loss_g = _nll(F.log_softmax(ground, -1), batch.tags, batch.tag_mask) / batch.tag_mask.sum().clamp(min=1)
         return {"loss": loss_t + loss_a + loss_g, "task": loss_t.detach(), "argument": loss_a.detach(),
                 "grounding": loss_g.detach()}
 

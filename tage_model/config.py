@@ -67,6 +67,9 @@ class TrainConfig:
     # Bucket only the first N epochs' batches, random batches after (0: as ``bucket`` says). The late epochs, whose
     # weights averaged/ keeps, then see the random batches that ground better, at the bucketed step's price early.
     bucket_epochs: int = 0
+    # An instruction of the training split without a layer of train.vocabulary: "outside" (every word is outside an
+    # object, the grounding head learns O there) or "unknown" (not annotated for grounding: no grounding target).
+    ungrounded: str = "outside"
     # Probability that a grounded object or location name of a training instruction is swapped, in that epoch,
     # for another name of the same class: a synonym from the detector vocabulary's lexicons (its own and those
     # of vocabularies that map from it, e.g. alfred-objects for tage-release) or a name the training split
@@ -143,6 +146,7 @@ CHOICES = {
     "train.result": ("best", "averaged"),
     "train.select_on": ("f1", "f1_grounded"),
     "train.schedule": ("constant", "linear"),
+    "train.ungrounded": ("outside", "unknown"),
 }
 
 

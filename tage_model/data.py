@@ -56,13 +56,17 @@ class Example:
     arguments: list[list[tuple[int, int, int]]]  # per task: (start, end, argument label)
     tags: list[int]  # one grounding tag per token
     id: str = ""
+    grounded: bool = True  # False: no grounding layer to learn from (``ungrounded = "unknown"``); tags are all O
 
 
 class Skip(Exception):
     """An instruction the model cannot learn from (a type outside the inventory); the reason is the message."""
 
 
-def encode_instruction(ins: Instruction, labels: Labels) -> Example:
+def encode_instruction(ins: Instruction, labels: Labels, ungrounded: str = "outside") -> Example:
+    """The model's targets for one instruction. An instruction without a layer of ``labels.vocabulary`` has every
+    word outside an object (``ungrounded = "outside"``), or no grounding target at all (``"unknown"``: its
+    grounding was not annotated, e.g. a converted corpus that grounds only some of its objects)."""
     inv = load_inventory()
     t_index = {n: i for i, n in enumerate(labels.task_types)}
     a_index = {n: i for i, n in enumerate(labels.argument_types)}
@@ -81,6 +85,8 @@ def encode_instruction(ins: Instruction, labels: Labels) -> Example:
     layer = ins.layer(labels.vocabulary)
     if layer is None:
         tags = [0] * len(ins.tokens)
+        if ungrounded == "unknown":
+            return Example(list(ins.tokens), tasks, arguments, tags, ins.id, grounded=False)
     else:
         unknown = [t for t in layer.tags if t not in g_index]
         if unknown:
@@ -90,16 +96,17 @@ def encode_instruction(ins: Instruction, labels: Labels) -> Example:
 
 
 def load_examples(corpus: str | Path, split: str | None, labels: Labels,
-                  skipped: list[str] | None = None, statuses: frozenset[Status] | None = None) -> list[Example]:
+                  skipped: list[str] | None = None, statuses: frozenset[Status] | None = None,
+                  ungrounded: str = "outside") -> list[Example]:
     """Examples of one split (``None``: every instruction) and, when given, of these statuses only;
-    instructions that cannot be encoded go to ``skipped``."""
+    instructions that cannot be encoded go to ``skipped``; ``ungrounded``: see :func:`encode_instruction`."""
     out = []
     for rec in iter_records(corpus):  # an annotated queue may carry suggestions: they are ignored
         ins = rec.instruction
         if (split is not None and ins.split != split) or (statuses is not None and ins.status not in statuses):
             continue
         try:
-            out.append(encode_instruction(ins, labels))
+            out.append(encode_instruction(ins, labels, ungrounded))
         except Skip as e:
             if skipped is not None:
                 skipped.append(f"{rec.file}:{rec.line}: {ins.id}: {e}")
@@ -121,6 +128,7 @@ class Batch:
     word_mask: torch.Tensor  # (B, N) bool, real words
     lengths: torch.Tensor  # (B,) words per example (kept on the CPU)
     tags: torch.Tensor  # (B, N) grounding tag ids
+    tag_mask: torch.Tensor  # (B, N) bool: the words whose grounding tag is a target (real words of grounded examples)
     task_start: torch.Tensor  # (B, T)
     task_end: torch.Tensor  # (B, T)
     task_type: torch.Tensor  # (B, T)
@@ -183,7 +191,8 @@ def collate(examples: list[Example], tokenizer, pooling: str = "first", max_subw
                 a_span[b, j, k] = True
             a_step[b, j, : len(e.arguments[j]) + 1] = True  # the arguments and their EOS (type 0)
         t_step[b, : len(e.tasks) + 1] = True  # the tasks and the EOS task (type 0)
-    return Batch(enc["input_ids"], enc["attention_mask"], pool, word_mask, lengths, tags,
+    tag_mask = word_mask & torch.tensor([e.grounded for e in examples])[:, None]
+    return Batch(enc["input_ids"], enc["attention_mask"], pool, word_mask, lengths, tags, tag_mask,
                  t_start, t_end, t_type, t_step, t_span, a_start, a_end, a_type, a_step, a_span,
                  task_bio, arg_bio, examples)
 

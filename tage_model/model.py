@@ -390,7 +390,7 @@ class TagE(nn.Module):
         """The joint loss: task + argument + grounding NLL, each a mean over its real steps / words."""
         h, ground = self.encode(batch)
         mask = batch.word_mask
-        loss_g = _nll(F.log_softmax(ground, -1), batch.tags, mask) / mask.sum()
+        loss_g = _nll(F.log_softmax(ground, -1), batch.tags, batch.tag_mask) / batch.tag_mask.sum().clamp(min=1)
 
         T, A = batch.task_start.size(1), batch.arg_start.size(2)
         t = self.decode_tasks(h, mask, T)

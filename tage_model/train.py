@@ -165,7 +165,7 @@ def train(cfg: Config, log=None) -> TrainResult:
     labels = Labels.default(t.vocabulary)
     statuses = statuses_of(t.statuses)
     skipped: list[str] = []
-    train_ex = load_examples(t.corpus, t.train_split, labels, skipped, statuses)
+    train_ex = load_examples(t.corpus, t.train_split, labels, skipped, statuses, t.ungrounded)
     if t.limit_train:
         train_ex = train_ex[: t.limit_train]
     dev_gold = [r.instruction for r in iter_records(t.corpus)

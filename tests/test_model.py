@@ -14,6 +14,7 @@ pytest.importorskip("transformers")
 torch.set_num_threads(1)  # these tiny models gain nothing from more threads, and CI machines are shared
 
 from tage_data.corpus import read_instructions, write_corpus, write_jsonl  # noqa: E402
+from tage_data.errors import InputError  # noqa: E402
 from tage_data.model import Argument, GroundingLayer, Instruction, Span, Task  # noqa: E402
 from tage_data.scoring import score_instructions  # noqa: E402
 from tage_model.checkpoint import build_model, load_model, save_model  # noqa: E402
@@ -92,6 +93,29 @@ def test_padded_batch_members_do_not_change_an_example():
         alone = model.parse(collate([short], tok))[0]
         batched = model.parse(collate([short, long], tok))[0]
     assert alone == batched
+
+
+def test_an_instruction_without_the_layer_is_outside_or_unknown_as_train_ungrounded_says():
+    cfg = tiny_config()
+    model, tok, labels = _tiny_model(cfg)
+    model.eval()
+    grounded = encode_instruction(SAMPLES[0], labels)  # "pick up the cup", cup grounded
+    bare = SAMPLES[2].model_copy(update={"grounding": ()})  # no layer of the vocabulary at all
+    outside, unknown = encode_instruction(bare, labels), encode_instruction(bare, labels, "unknown")
+    assert outside.grounded and outside.tags == [0] * len(bare.tokens)  # every word a target: O
+    assert not unknown.grounded and unknown.tags == outside.tags
+    batch = collate([grounded, unknown], tok)
+    assert batch.tag_mask[0].sum() == len(grounded.tokens) and not batch.tag_mask[1].any()
+    with torch.no_grad():
+        alone = model(collate([grounded], tok))["grounding"]
+        beside_unknown = model(batch)["grounding"]
+        beside_outside = model(collate([grounded, outside], tok))["grounding"]
+        nothing = model(collate([unknown], tok))["grounding"]
+    assert abs(float(alone) - float(beside_unknown)) < 1e-6  # the unknown one adds no grounding target
+    assert abs(float(alone) - float(beside_outside)) > 1e-4  # the outside one does: its O tags
+    assert float(nothing) == 0.0  # a batch with no grounding target at all
+    with pytest.raises(InputError, match="ungrounded"):
+        tiny_config("train.ungrounded=skip")
 
 
 def _exact(preds, golds) -> bool:
