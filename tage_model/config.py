@@ -64,9 +64,6 @@ class TrainConfig:
     # (release train: 1,529 word steps an epoch against 778; 0.65x the time of a step). Changes which instructions
     # share a batch, so it is a recipe choice, not a speed setting.
     bucket: bool = False
-    # Bucket only the first N epochs' batches, random batches after (0: as ``bucket`` says). The late epochs, whose
-    # weights averaged/ keeps, then see the random batches that ground better, at the bucketed step's price early.
-    bucket_epochs: int = 0
     # An instruction of the training split without a layer of train.vocabulary: "outside" (every word is outside an
     # object, the grounding head learns O there) or "unknown" (not annotated for grounding: no grounding target).
     ungrounded: str = "outside"
@@ -168,8 +165,6 @@ def _set(cfg: Config, dotted: str, value: Any, where: str) -> None:
         raise InputError(f"{dotted} must be one of {', '.join(CHOICES[dotted])}, not {value!r}", file=where)
     if dotted == "train.statuses":
         statuses_of(value, where)
-    if dotted == "train.bucket_epochs" and value < 0:
-        raise InputError(f"train.bucket_epochs must be 0 (off) or a number of epochs, not {value!r}", file=where)
     if dotted == "train.average_last" and value < 0:
         raise InputError(f"train.average_last must be 0 (off) or a number of epochs, not {value!r}", file=where)
     if dotted == "train.augment" and not 0.0 <= value <= 1.0:

@@ -89,13 +89,6 @@ def batch_order(lengths: list[int], per_step: int, generator: torch.Generator, b
     return [i for batch in batches + ([short] if short else []) for i in batch]
 
 
-def epoch_order(lengths: list[int], per_step: int, t, epoch: int) -> list[int]:
-    """Epoch ``epoch``'s order (0-based), drawn from (seed, epoch) alone, so a resumed run draws it again;
-    bucketed for every epoch with ``t.bucket``, for the first ``t.bucket_epochs`` otherwise."""
-    g = torch.Generator().manual_seed(t.seed * 1000 + epoch)
-    return batch_order(lengths, per_step, g, t.bucket or epoch < t.bucket_epochs)
-
-
 def lr_factor(step: int, schedule: str, warmup: int, total: int) -> float:
     """Multiplier of the configured learning rates for optimiser step ``step`` (0-based) of ``total``."""
     if step < warmup:
@@ -234,7 +227,8 @@ def train(cfg: Config, log=None) -> TrainResult:
     with progress:
         while state["epoch"] < t.epochs:
             epoch = state["epoch"]
-            order = epoch_order(lengths, per_step, t, epoch)
+            g = torch.Generator().manual_seed(t.seed * 1000 + epoch)
+            order = batch_order(lengths, per_step, g, t.bucket)
             example = epoch_examples(train_ex, swaps, t.augment, t.seed, epoch)
             if world > 1 and len(order) % per_step:  # every rank needs the same number of batches
                 order += order[: per_step - len(order) % per_step]

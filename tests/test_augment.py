@@ -12,8 +12,7 @@ torch = pytest.importorskip("torch")
 
 from tage_model.augment import NameSwaps, chunks  # noqa: E402
 from tage_model.data import Example, Labels  # noqa: E402
-from tage_model.config import load_config  # noqa: E402
-from tage_model.train import batch_order, epoch_order  # noqa: E402
+from tage_model.train import batch_order  # noqa: E402
 
 LABELS = Labels.default("tage-release@1")
 B = {name: LABELS.tags.index(f"B-{name}") for name in ("cup", "table", "chair", "sofa")}
@@ -41,26 +40,6 @@ def test_without_buckets_the_order_is_the_plain_permutation():
     lengths = list(range(40))
     assert batch_order(lengths, 8, torch.Generator().manual_seed(3), bucket=False) == \
         torch.randperm(40, generator=torch.Generator().manual_seed(3)).tolist()
-
-
-def test_bucket_epochs_buckets_the_first_epochs_only_and_each_epoch_draws_its_own_order():
-    lengths = [random.Random(i).randint(1, 30) for i in range(103)]
-    t = load_config(None, ["train.bucket_epochs=2", "train.seed=4"]).train
-    orders = [epoch_order(lengths, 16, t, epoch) for epoch in range(4)]
-    for epoch, order in enumerate(orders):
-        g = torch.Generator().manual_seed(4 * 1000 + epoch)
-        assert order == batch_order(lengths, 16, g, bucket=epoch < 2)
-    assert orders[2] != batch_order(lengths, 16, torch.Generator().manual_seed(4002), bucket=True)
-    assert orders == [epoch_order(lengths, 16, t, epoch) for epoch in range(4)]  # a resume draws the same
-    every = load_config(None, ["train.bucket=true", "train.seed=4"]).train
-    assert epoch_order(lengths, 16, every, 3) == batch_order(lengths, 16, torch.Generator().manual_seed(4003), True)
-
-
-def test_bucket_epochs_must_be_a_count():
-    from tage_data.errors import InputError
-
-    with pytest.raises(InputError, match="bucket_epochs"):
-        load_config(None, ["train.bucket_epochs=-1"])
 
 
 def test_names_come_from_the_vocabulary_the_lexicons_that_map_onto_it_and_the_training_split():
