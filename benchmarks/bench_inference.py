@@ -25,8 +25,9 @@ the whole set again, so the spread between repetitions shows how noisy the machi
 
 ``--parts`` also prints where a parse's time goes, in ms per instruction at batch 1 and batched: tokenising and
 collating, the encoder, each decoder's once-per-decoding part of the BiLSTM's input gates ("prepare"), its
-attention, LSTM cell and span detector (its BiLSTM apart) and the rest of its steps, the grounding tags, building the Instruction objects, and how many decoder steps an instruction
-takes. Timers around those calls (:class:`PartTimer`), in a separate pass after the ratios.
+attention, LSTM cell and span detector (its BiLSTM apart) and the rest of its steps, the grounding tags,
+building the Instruction objects, and how many decoder steps an instruction takes. Timers around those calls
+(:class:`PartTimer`), in a separate pass after the ratios.
 """
 
 from __future__ import annotations

@@ -66,7 +66,7 @@ class Skip(Exception):
 def encode_instruction(ins: Instruction, labels: Labels, ungrounded: str = "outside") -> Example:
     """The model's targets for one instruction. An instruction without a layer of ``labels.vocabulary`` has every
     word outside an object (``ungrounded = "outside"``), or no grounding target at all (``"unknown"``: its
-    grounding was not annotated, e.g. a converted corpus that grounds only some of its objects)."""
+    grounding was not annotated, e.g. instructions grounded only against another detector's vocabulary)."""
     inv = load_inventory()
     t_index = {n: i for i, n in enumerate(labels.task_types)}
     a_index = {n: i for i, n in enumerate(labels.argument_types)}
