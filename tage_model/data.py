@@ -97,9 +97,10 @@ def encode_instruction(ins: Instruction, labels: Labels, ungrounded: str = "outs
 
 def load_examples(corpus: str | Path, split: str | None, labels: Labels,
                   skipped: list[str] | None = None, statuses: frozenset[Status] | None = None,
-                  ungrounded: str = "outside") -> list[Example]:
+                  ungrounded: str = "outside", no_layer: list[str] | None = None) -> list[Example]:
     """Examples of one split (``None``: every instruction) and, when given, of these statuses only;
-    instructions that cannot be encoded go to ``skipped``; ``ungrounded``: see :func:`encode_instruction`."""
+    instructions that cannot be encoded go to ``skipped``, the ids of those without a layer of the labels'
+    vocabulary to ``no_layer``; ``ungrounded``: see :func:`encode_instruction`."""
     out = []
     for rec in iter_records(corpus):  # an annotated queue may carry suggestions: they are ignored
         ins = rec.instruction
@@ -107,6 +108,8 @@ def load_examples(corpus: str | Path, split: str | None, labels: Labels,
             continue
         try:
             out.append(encode_instruction(ins, labels, ungrounded))
+            if no_layer is not None and ins.layer(labels.vocabulary) is None:
+                no_layer.append(ins.id)
         except Skip as e:
             if skipped is not None:
                 skipped.append(f"{rec.file}:{rec.line}: {ins.id}: {e}")

@@ -158,7 +158,13 @@ def train(cfg: Config, log=None) -> TrainResult:
     labels = Labels.default(t.vocabulary)
     statuses = statuses_of(t.statuses)
     skipped: list[str] = []
-    train_ex = load_examples(t.corpus, t.train_split, labels, skipped, statuses, t.ungrounded)
+    no_layer: list[str] = []
+    train_ex = load_examples(t.corpus, t.train_split, labels, skipped, statuses, t.ungrounded, no_layer)
+    if no_layer:
+        log(f"{len(no_layer)} of {len(train_ex)} training instructions have no {t.vocabulary} layer (e.g. "
+            f"{no_layer[0]}): " + ("they teach the grounding head that nothing in them is an object "
+                                   "(train.ungrounded=outside; use unknown if they were never grounded)"
+                                   if t.ungrounded == "outside" else "no grounding target (train.ungrounded=unknown)"))
     if t.limit_train:
         train_ex = train_ex[: t.limit_train]
     dev_gold = [r.instruction for r in iter_records(t.corpus)

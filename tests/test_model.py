@@ -118,6 +118,23 @@ def test_an_instruction_without_the_layer_is_outside_or_unknown_as_train_ungroun
         tiny_config("train.ungrounded=skip")
 
 
+def test_training_says_how_many_instructions_have_no_grounding_layer(tmp_path):
+    from tage_model.train import train
+
+    bare = [s.model_copy(update={"grounding": ()}) if i in (1, 4) else s for i, s in enumerate(SAMPLES)]
+    assert sum(not s.grounding for s in bare) == 2
+    dev = [s.model_copy(update={"id": s.id + "-dev", "split": "dev"}) for s in SAMPLES[:3]]
+    write_corpus(tmp_path / "corpus", [*bare, *dev], name="samples")
+    corpus = tmp_path / "corpus"
+    for mode, says in (("outside", "nothing in them is an object"), ("unknown", "no grounding target")):
+        lines: list[str] = []
+        train(tiny_config(f"train.corpus={corpus}", f"train.out={tmp_path / mode}", "train.batch_size=4",
+                          "train.progress=false", "train.max_steps=1", "train.calibrate=false",
+                          f"train.ungrounded={mode}"), log=lines.append)
+        said = [line for line in lines if "have no tage-release@1 layer" in line]
+        assert len(said) == 1 and said[0].startswith("2 of 10 training instructions") and says in said[0], lines
+
+
 def _exact(preds, golds) -> bool:
     return all(p.tasks == g.tasks and p.grounding[0].tags == g.grounding[0].tags for p, g in zip(preds, golds))
 
