@@ -76,9 +76,8 @@ def main() -> None:
     args = ap.parse_args()
 
     from tage_data.corpus import read_instructions
-    from tage_data.evaluation import prediction_rows
+    from tage_data.evaluation import evaluate_rows, prediction_rows
     from tage_data.inventory import DEFAULT_VOCABULARY
-    from tage_data.scoring import row_from_instruction, score_inventory_rows
 
     corpus = read_instructions(args.corpus)
     gold = [i for i in corpus if i.split == args.split]
@@ -86,7 +85,7 @@ def main() -> None:
     if not gold or not train:
         sys.exit(f"{args.corpus}: needs a train split and a {args.split!r} split (found {len(train)} and {len(gold)})")
     rows = prediction_rows(gold, args.pred, DEFAULT_VOCABULARY, args.split)
-    scores = score_inventory_rows([row_from_instruction(g, DEFAULT_VOCABULARY) for g in gold], rows)
+    scores = evaluate_rows(gold, rows, DEFAULT_VOCABULARY)
     summary = scores.grounding_summary()
     per_group, examples = breakdown(scores.grounding, train_labels(train, DEFAULT_VOCABULARY))
     errors = sum(per_group.values())

@@ -12,6 +12,7 @@ instruction, for the same words.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -162,8 +163,6 @@ def render(scores: Scores, console, per_type: bool = True, confusion: bool = Tru
 
 def _render_grounding(scores: Scores, console, top: int = 5) -> None:
     """Why "with grounding" scores lower: the grounding of the arguments that hit without it."""
-    from collections import Counter
-
     from rich.table import Table
 
     g = scores.grounding_summary()
