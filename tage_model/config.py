@@ -46,8 +46,14 @@ class ModelConfig:
 @dataclass
 class TrainConfig:
     corpus: str = ""  # canonical corpus folder (or .jsonl) holding the splits below
+    # The training split, or a comma list of them: "train,dev" also learns the dev split, for a final model whose
+    # checkpoint is not chosen on dev (train.result = "averaged"). Dev then measures data the model has seen: best/
+    # means little, and the run is not calibrated (`tage calibrate` can fit the scores on held-out instructions).
     train_split: str = "train"
     dev_split: str = "dev"
+    # Leave out of training every instruction whose text (tage_data.text.identity_key) also occurs in these splits
+    # (a comma list, e.g. "test"): no test input is learned, whichever split it was filed under.
+    exclude_texts_of: str = ""
     vocabulary: str = DEFAULT_VOCABULARY  # grounding layer to learn
     # Train (and select on dev) only instructions of these statuses, a comma list ("done", "done,needs_review");
     # empty: all. An annotated queue holds todo instructions with no tasks: they are not training data.

@@ -11,6 +11,7 @@ ends with an ``EOS`` argument (label 0 in both label lists); EOS steps carry a t
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from tage_data.errors import InputError
 from tage_data.inventory import DEFAULT_VOCABULARY, load_inventory, load_vocabulary
 from tage_data.model import Instruction, Status
 from tage_data.corpus import iter_records
+from tage_data.text import comma_list, identity_key
 
 EOS = "EOS"
 
@@ -95,26 +97,37 @@ def encode_instruction(ins: Instruction, labels: Labels, ungrounded: str = "outs
     return Example(list(ins.tokens), tasks, arguments, tags, ins.id)
 
 
-def load_examples(corpus: str | Path, split: str | None, labels: Labels,
+def load_examples(corpus: str | Path, splits: str | Iterable[str] | None, labels: Labels,
                   skipped: list[str] | None = None, statuses: frozenset[Status] | None = None,
-                  ungrounded: str = "outside", no_layer: list[str] | None = None) -> list[Example]:
-    """Examples of one split (``None``: every instruction) and, when given, of these statuses only;
-    instructions that cannot be encoded go to ``skipped``, the ids of those without a layer of the labels'
-    vocabulary to ``no_layer``; ``ungrounded``: see :func:`encode_instruction`."""
-    out = []
+                  ungrounded: str = "outside", no_layer: list[str] | None = None,
+                  exclude_texts: frozenset[str] = frozenset(), excluded: list[str] | None = None) -> list[Example]:
+    """Examples of some splits (a name, a comma list or names, in the corpus's order; ``None``: every
+    instruction) and, when given, of these statuses only. Instructions whose text's
+    :func:`~tage_data.text.identity_key` is in ``exclude_texts`` are left out (their ids go to ``excluded``),
+    those that cannot be encoded go to ``skipped``, the ids of those without a layer of the labels' vocabulary to
+    ``no_layer``; ``ungrounded``: see :func:`encode_instruction`."""
+    wanted = None if splits is None else comma_list(splits)
+    out, found = [], set()
     for rec in iter_records(corpus):  # an annotated queue may carry suggestions: they are ignored
         ins = rec.instruction
-        if (split is not None and ins.split != split) or (statuses is not None and ins.status not in statuses):
+        if (wanted is not None and ins.split not in wanted) or (statuses is not None and ins.status not in statuses):
+            continue
+        if exclude_texts and identity_key(ins.text) in exclude_texts:
+            if excluded is not None:
+                excluded.append(ins.id)
             continue
         try:
             out.append(encode_instruction(ins, labels, ungrounded))
+            found.add(ins.split)
             if no_layer is not None and ins.layer(labels.vocabulary) is None:
                 no_layer.append(ins.id)
         except Skip as e:
             if skipped is not None:
                 skipped.append(f"{rec.file}:{rec.line}: {ins.id}: {e}")
-    if not out:
-        which = f"split {split!r}" + (f" with status {', '.join(sorted(s.value for s in statuses))}" if statuses else "")
+    missing = [s for s in wanted if s not in found] if wanted is not None else ([] if out else [None])
+    if missing:
+        which = "the corpus" if missing[0] is None else f"split {missing[0]!r}"
+        which += f" with status {', '.join(sorted(s.value for s in statuses))}" if statuses else ""
         raise InputError(f"no usable instructions of {which}", file=str(corpus),
                          fix="check the split names and statuses with `tage stats`, or set train.train_split / "
                              "train.dev_split / train.statuses")

@@ -34,6 +34,7 @@ import torch.distributed as dist
 
 from tage_data.errors import InputError
 from tage_data.corpus import iter_records
+from tage_data.text import comma_list, identity_key
 
 from .augment import NameSwaps, epoch_examples
 from .checkpoint import build_model, init_from, save_model, write_json
@@ -159,7 +160,16 @@ def train(cfg: Config, log=None) -> TrainResult:
     statuses = statuses_of(t.statuses)
     skipped: list[str] = []
     no_layer: list[str] = []
-    train_ex = load_examples(t.corpus, t.train_split, labels, skipped, statuses, t.ungrounded, no_layer)
+    train_splits, excluded = comma_list(t.train_split), []
+    train_ex = load_examples(t.corpus, train_splits, labels, skipped, statuses, t.ungrounded, no_layer,
+                             texts_of(t.corpus, t.exclude_texts_of, train_splits, log), excluded)
+    if excluded:
+        log(f"left out {len(excluded)} training instructions whose text is also in split "
+            f"{' or '.join(comma_list(t.exclude_texts_of))} (e.g. {excluded[0]})")
+    dev_trained = t.dev_split in train_splits
+    if dev_trained:
+        log(f"the dev split {t.dev_split!r} is also trained on: its scores and best/ measure instructions the model "
+            f"learned" + ("" if t.result == "averaged" else "; train.result=averaged does not depend on them"))
     if no_layer:
         log(f"{len(no_layer)} of {len(train_ex)} training instructions have no {t.vocabulary} layer (e.g. "
             f"{no_layer[0]}): " + ("they teach the grounding head that nothing in them is an object "
@@ -317,11 +327,30 @@ def train(cfg: Config, log=None) -> TrainResult:
                 log(f"no averaged/: the run stopped ({stopped}) before its last epoch; its model is best/{again}")
             model_dir, model_dev = out / "best", best_dev
         if t.calibrate and cfg.model.kind == "tage" and model_dir is not None:
-            calibration = calibrate_folder(model_dir, dev_gold, corpus=t.corpus, split=t.dev_split, log=log)
+            if dev_trained:  # temperatures fitted on learned instructions would make the scores overconfident
+                log(f"not calibrated: the model learned the dev split; fit its scores on held-out instructions "
+                    f"with `tage calibrate --model {model_dir} --corpus CORPUS --split SPLIT`")
+            else:
+                calibration = calibrate_folder(model_dir, dev_gold, corpus=t.corpus, split=t.dev_split, log=log)
     if world > 1:
         dist.barrier()
     return TrainResult(out, state["epoch"], state["step"], state["best_epoch"], best_dev, minutes, stopped, calibration,
                        averaged_dev, model_dir, model_dev)
+
+
+def texts_of(corpus: str, splits: str, train_splits: tuple[str, ...], log) -> frozenset[str]:
+    """The identity keys of the texts of ``splits`` (train.exclude_texts_of), to be kept out of training."""
+    names = comma_list(splits)
+    if clash := [s for s in names if s in train_splits]:
+        raise InputError(f"train.exclude_texts_of names a training split: {', '.join(clash)}",
+                         fix="name the splits you score on (e.g. test), not those you train on")
+    keys: dict[str, set[str]] = {s: set() for s in names}
+    for rec in iter_records(corpus) if names else ():
+        if rec.instruction.split in keys:
+            keys[rec.instruction.split].add(identity_key(rec.instruction.text))
+    for name in (s for s, k in keys.items() if not k):  # a corpus without a test split, or a misspelt name
+        log(f"train.exclude_texts_of: the corpus has no split {name!r}, so it keeps nothing out of training")
+    return frozenset().union(*keys.values())
 
 
 AVERAGE_FILE = "average.safetensors"  # in last/: the running sum behind averaged/, so that a resumed run keeps it

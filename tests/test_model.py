@@ -763,6 +763,41 @@ def test_training_only_on_chosen_statuses(tmp_path):
     assert cal["fitted_on"]["instructions"] == 5 and cal["fitted_on"]["split"] == "dev"  # the done dev ones
 
 
+def test_training_on_several_splits_leaves_out_the_texts_of_the_excluded_splits(tmp_path):
+    from tage_model.data import load_examples
+    from tage_model.train import train
+
+    # train: the ten samples; dev: copies of the first three; test: the first sample's text again (a leak, as the
+    # release has one dev input that is also a test input), written with other case and punctuation.
+    dev = [s.model_copy(update={"id": s.id + "-dev", "split": "dev"}) for s in SAMPLES[:3]]
+    leak = SAMPLES[0].model_copy(update={"id": "sample/test", "split": "test", "text": "Pick up the cup!"})
+    write_corpus(tmp_path / "corpus", [*SAMPLES, *dev, leak], name="samples")
+    corpus, labels = tmp_path / "corpus", Labels.default(VOCAB)
+    assert len(load_examples(corpus, "train,dev", labels)) == 13
+    assert [e.id for e in load_examples(corpus, ["dev", "train"], labels)][:4] == [  # files in corpus order
+        "sample/01", "sample/02", "sample/03", "sample/04"]
+    excluded: list[str] = []
+    kept = load_examples(corpus, "train,dev", labels, exclude_texts=frozenset({"pick up the cup"}), excluded=excluded)
+    assert len(kept) == 11 and excluded == ["sample/01", "sample/01-dev"]
+    with pytest.raises(InputError, match="no usable instructions of split 'dve'"):
+        load_examples(corpus, "train,dve", labels)
+
+    lines: list[str] = []
+    common = [f"train.corpus={corpus}", "train.batch_size=4", "train.progress=false", "train.epochs=1"]
+    r = train(tiny_config(*common, f"train.out={tmp_path / 'a'}", "train.train_split=train,dev",
+                          "train.exclude_texts_of=test"), log=lines.append)
+    assert r.steps == 3  # 13 instructions, 2 left out, batches of 4
+    said = "\n".join(lines)
+    assert "left out 2 training instructions whose text is also in split test (e.g. sample/01)" in said, said
+    assert "dev split 'dev' is also trained on" in said and "not calibrated" in said, said
+    assert r.calibration is None and not (tmp_path / "a" / "best" / "calibration.json").exists()
+    with pytest.raises(InputError, match="train.exclude_texts_of names a training split: train"):
+        train(tiny_config(*common, f"train.out={tmp_path / 'b'}", "train.exclude_texts_of=test,train"))
+    lines.clear()
+    train(tiny_config(*common, f"train.out={tmp_path / 'c'}", "train.exclude_texts_of=tset"), log=lines.append)
+    assert "the corpus has no split 'tset', so it keeps nothing out of training" in "\n".join(lines)
+
+
 def test_training_can_start_from_an_earlier_model(tmp_path):
     from safetensors.torch import load_file
 
