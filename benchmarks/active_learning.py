@@ -229,8 +229,10 @@ def run_round(r: Round, s: Settings) -> dict:
     corpus = folder / "corpus.jsonl"  # the chosen train instructions and the whole dev split
     if not corpus.exists():
         write_jsonl(corpus, [i for i in everything if (i.split == "train" and i.id in chosen) or i.split == "dev"])
+    # train.train_split=train: a round learns only the chosen instructions, and dev stays held out for best/ and
+    # the calibration (the recipe itself also learns dev).
     overrides = [f"train.corpus={corpus}", f"train.out={folder / 'train'}", f"train.seed={r.seed}",
-                 *schedule_overrides(r.size, s), *s.overrides]
+                 "train.train_split=train", *schedule_overrides(r.size, s), *s.overrides]
     cfg = load_config(s.recipe, overrides)
     t1 = time.monotonic()
     res = train(cfg, log=log)

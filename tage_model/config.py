@@ -103,6 +103,11 @@ class TrainConfig:
     # At the end, fit the temperatures of the confidence scores on the dev split for the run's model (calibration.json).
     calibrate: bool = True
 
+    @property
+    def learns_dev(self) -> bool:
+        """Whether the dev split is also a training split (train.train_split="train,dev")."""
+        return self.dev_split in comma_list(self.train_split)
+
 
 @dataclass
 class Config:

@@ -166,8 +166,7 @@ def train(cfg: Config, log=None) -> TrainResult:
     if excluded:
         log(f"left out {len(excluded)} training instructions whose text is also in split "
             f"{' or '.join(comma_list(t.exclude_texts_of))} (e.g. {excluded[0]})")
-    dev_trained = t.dev_split in train_splits
-    if dev_trained:
+    if t.learns_dev:
         log(f"the dev split {t.dev_split!r} is also trained on: its scores and best/ measure instructions the model "
             f"learned" + ("" if t.result == "averaged" else "; train.result=averaged does not depend on them"))
     if no_layer:
@@ -327,7 +326,7 @@ def train(cfg: Config, log=None) -> TrainResult:
                 log(f"no averaged/: the run stopped ({stopped}) before its last epoch; its model is best/{again}")
             model_dir, model_dev = out / "best", best_dev
         if t.calibrate and cfg.model.kind == "tage" and model_dir is not None:
-            if dev_trained:  # temperatures fitted on learned instructions would make the scores overconfident
+            if t.learns_dev:  # temperatures fitted on learned instructions would make the scores overconfident
                 log(f"not calibrated: the model learned the dev split; fit its scores on held-out instructions "
                     f"with `tage calibrate --model {model_dir} --corpus CORPUS --split SPLIT`")
             else:

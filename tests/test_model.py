@@ -296,6 +296,11 @@ def test_train_cli_names_the_runs_model(tmp_path):
                "train.progress=false", "train.calibrate=false", "train.average_last=2", "train.result=averaged")
     assert res.returncode == 0, res.stderr
     assert f"model in {tmp_path / 'run' / 'averaged'} (mean of the last 2 epochs): dev F1" in " ".join((res.stdout + res.stderr).split())
+    learned = _cli("train", "encoder.name=tiny", "model.hidden=32", "model.attention=16", "model.type_dim=8",
+                   f"train.corpus={corpus}", f"train.out={tmp_path / 'both'}", "train.batch_size=4", "train.epochs=2",
+                   "train.progress=false", "train.average_last=2", "train.result=averaged", "train.train_split=train,dev")
+    said = " ".join((learned.stdout + learned.stderr).split())
+    assert learned.returncode == 0 and "(mean of the last 2 epochs): dev was trained on" in said and "not calibrated" in said, said
     bad = _cli("train", "encoder.name=tiny", f"train.corpus={corpus}", f"train.out={tmp_path / 'bad'}",
                "train.result=averaged")
     assert bad.returncode == 2 and "train.average_last" in bad.stderr + bad.stdout and "Traceback" not in bad.stderr
