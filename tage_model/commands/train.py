@@ -28,6 +28,6 @@ def train(
         d = result.model_dev
         which = (f"mean of the last {cfg.train.average_last} epochs" if result.model.name == "averaged"
                  else f"best dev epoch {result.best_epoch}")
-        dev = ("dev was trained on, so its F1 is no held-out figure" if cfg.train.learns_dev
+        dev = ("dev was trained on, so its F1 is not a held-out figure" if cfg.train.learns_dev
                else f"dev F1 {d['f1']:.4f}, with grounding {d['f1_grounded']:.4f}")
         msg.good(f"model in {result.model} ({which}): {dev}")
