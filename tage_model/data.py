@@ -124,10 +124,12 @@ def load_examples(corpus: str | Path, splits: str | Iterable[str] | None, labels
         except Skip as e:
             if skipped is not None:
                 skipped.append(f"{rec.file}:{rec.line}: {ins.id}: {e}")
-    missing = [s for s in wanted if s not in found] if wanted is not None else ([] if out else [None])
+    if wanted is None:
+        missing = [] if out else ["the corpus"]
+    else:
+        missing = [f"split {s!r}" for s in wanted if s not in found]
     if missing:
-        which = "the corpus" if missing[0] is None else f"split {missing[0]!r}"
-        which += f" with status {', '.join(sorted(s.value for s in statuses))}" if statuses else ""
+        which = missing[0] + (f" with status {', '.join(sorted(s.value for s in statuses))}" if statuses else "")
         raise InputError(f"no usable instructions of {which}", file=str(corpus),
                          fix="check the split names and statuses with `tage stats`, or set train.train_split / "
                              "train.dev_split / train.statuses")
