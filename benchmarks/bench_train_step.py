@@ -1,9 +1,9 @@
-"""Seconds per training step of the tagE recipe, and what each of this toolkit's three speed changes buys, measured
+"""Seconds per training step of the tagE recipe, and what each of this toolkit's four speed changes buys, measured
 as ratios in one run (issue 16: training to the selected checkpoint in 30 minutes on 2 cores without AMX).
 
     .venv/bin/python benchmarks/bench_train_step.py [--steps 20] [--threads 1] [--repeat 2]
 
-The three changes, each switched on and off here on the same weights and batches:
+The four changes, each switched on and off here on the same weights and batches:
 
 * ``unbind``: the span detectors' BiLSTM takes its per-word gate inputs with ``x.unbind(0)``. Before, it indexed
   ``x[step]``, whose backward builds a zero tensor the size of all the gates for every word: quadratic in the
@@ -13,10 +13,12 @@ The three changes, each switched on and off here on the same weights and batches
 * ``bucket``: ``train.bucket``, batches of instructions of about the same length (tage_model/train.py
   ``batch_order``), so the recurrences run over fewer padded words. Unlike the other two it changes which
   instructions share a batch, so it is part of the recipe (benchmarks/RESULTS.md has its F1).
+* ``pack``: the encoder packs a batch's instructions into as few rows as they fill (tage_model/model.py
+  ``Encoder``, ``pack_rows``) instead of running the padding through its matrix products. The same outputs.
 
 Each configuration runs ``--steps`` forward + backward + optimiser steps on the same release training batches
 (of one epoch's order), the configurations taking turns, ``--repeat`` times; printed: mean seconds a step and
-the ratio to the old code (indexed, loop AdamW, random batches), with the CPU's flags. Needs the release
+the ratio to the old code (indexed, loop AdamW, random batches, padded encoder), with the CPU's flags. Needs the release
 under ../shared (skips cleanly when absent).
 """
 
@@ -105,14 +107,17 @@ def main() -> None:
     if optimisers[True].defaults.get("fused") is not True:
         print("note: this torch has no fused AdamW on the CPU; 'fused' below is the loop")
     unbind_forward = tage_model_module.BiLSTM.forward
-    # (unbind, fused, bucket): the old code first, then each change added in turn, then all three
-    configs = [(False, False, False), (True, False, False), (False, True, False), (False, False, True),
-               (True, True, False), (True, True, True)]
+    # (unbind, fused, bucket, pack): the old code first, then each change added in turn, then the shipped
+    # recipe's (random batches) without and with packing, then all four
+    configs = [(False, False, False, False), (True, False, False, False), (False, True, False, False),
+               (False, False, True, False), (False, False, False, True), (True, True, False, False),
+               (True, True, False, True), (True, True, True, True)]
     times: dict[tuple, list[float]] = {c: [] for c in configs}
 
     def run(config) -> float:
-        unbind, fused, bucket = config
+        unbind, fused, bucket, pack = config
         tage_model_module.BiLSTM.forward = unbind_forward if unbind else indexed_forward
+        tage_model_module.Encoder.pack = pack
         opt = optimisers[fused]
         t0 = time.perf_counter()
         for batch in data[bucket]:
@@ -128,10 +133,11 @@ def main() -> None:
         for config in configs:
             times[config].append(run(config))
     tage_model_module.BiLSTM.forward = unbind_forward
+    tage_model_module.Encoder.pack = True
 
     def name(config) -> str:
-        parts = [n for n, on in zip(("unbind", "fused AdamW", "bucketed batches"), config) if on]
-        return " + ".join(parts) or "old code (indexed, loop AdamW, random batches)"
+        parts = [n for n, on in zip(("unbind", "fused AdamW", "bucketed batches", "packed encoder"), config) if on]
+        return " + ".join(parts) or "old code (indexed, loop AdamW, random batches, padded encoder)"
 
     base = statistics.mean(times[configs[0]])
     flags = cpu_flags()

@@ -32,16 +32,66 @@ NEG = -1e9  # masked score: exp() is 0, and 0 * NEG stays finite (unlike -inf)
 
 
 class Encoder(nn.Module):
-    """A BERT-family model; word vectors are pooled from sub-words by the batch's pooling matrix."""
+    """A BERT-family model; word vectors are pooled from sub-words by the batch's pooling matrix.
+
+    A batch of instructions of mixed lengths is half padding (release train and dev, random batches of 16: 54% of
+    the sub-words are real), and the encoder's matrix products cost the same for a padded sub-word as for a real
+    one. So a BERT encoder packs the instructions into as few rows of the batch's length as they fill, each
+    attending only within itself, with its own positions (:func:`pack_rows`): the same outputs (to float rounding,
+    tests/test_model.py) from two thirds of the rows (0.66 there). Other model types (RoBERTa counts positions
+    from its padding id, DistilBERT takes no position ids) run padded, as do batches with little padding.
+    """
+
+    pack = True  # a switch for benchmarks/bench_train_step.py; the outputs do not depend on it
 
     def __init__(self, bert: nn.Module):
         super().__init__()
         self.bert = bert
         self.dim = bert.config.hidden_size
+        self.packable = bert.config.model_type == "bert"
 
     def forward(self, input_ids, attention_mask, pool):
-        sub = self.bert(input_ids=input_ids, attention_mask=attention_mask).last_hidden_state  # (B,S,H)
+        real = attention_mask.bool()
+        if self.pack and self.packable and real.sum() < 0.8 * real.numel():
+            sub = self._packed(input_ids, real)
+        else:
+            sub = self.bert(input_ids=input_ids, attention_mask=attention_mask).last_hidden_state  # (B,S,H)
         return torch.bmm(pool, sub.float())  # an encoder run in bfloat16 (inference) hands on float32  # (B,N,S) @ (B,S,H) -> (B,N,H)
+
+    def _packed(self, input_ids, real):
+        B, S = input_ids.shape
+        rows, where, position, attend = pack_rows(real)
+        ids = input_ids.new_zeros(rows, S).index_put_(where, input_ids[real])
+        positions = input_ids.new_zeros(rows, S).index_put_(where, position)
+        out = self.bert(input_ids=ids, attention_mask=attend[:, None], position_ids=positions).last_hidden_state
+        return out.new_zeros(B, S, out.size(-1)).index_put_(real.nonzero(as_tuple=True), out[where])  # (B,S,H)
+
+
+def pack_rows(real):
+    """Where each real sub-word of a padded batch goes when the instructions are packed into rows of its length.
+
+    real (B,S) bool -> the number of rows R; (row, column) of every real sub-word in ``real``'s row-major order;
+    its position within its instruction (one per real sub-word); and the (R,S,S) mask of who attends to whom (an
+    instruction to itself; an unused slot to itself only, so that no softmax row is empty). First fit,
+    longest first: fewest rows for the short instructions of one batch, in B steps of plain Python.
+    """
+    B, S = real.shape
+    lengths = real.sum(1).tolist()
+    free: list[int] = []  # room left in each row
+    row, offset = [0] * B, [0] * B
+    for b in sorted(range(B), key=lambda b: -lengths[b]):
+        r = next((r for r, room in enumerate(free) if room >= lengths[b]), len(free))
+        if r == len(free):
+            free.append(S)
+        row[b], offset[b] = r, S - free[r]
+        free[r] -= lengths[b]
+    position = (real.cumsum(1) - 1)[real]  # (T,): 0.. within each instruction
+    owner = real.nonzero(as_tuple=True)[0]  # (T,): its instruction
+    where = (torch.tensor(row, device=real.device)[owner], torch.tensor(offset, device=real.device)[owner] + position)
+    seg = torch.full((len(free), S), -1, dtype=torch.long, device=real.device).index_put_(where, owner)  # (R,S)
+    attend = (seg[:, :, None] == seg[:, None, :]) & (seg[:, :, None] >= 0)
+    attend |= torch.eye(S, dtype=torch.bool, device=real.device)
+    return len(free), where, position, attend
 
 
 class Attention(nn.Module):

@@ -467,6 +467,48 @@ def test_bilstm_is_nn_lstm_over_the_packed_sequence():
     check()
 
 
+def test_the_packed_encoder_computes_what_the_padded_one_does():
+    """A batch of instructions of mixed lengths, packed into fewer rows (tage_model.model.Encoder): each real
+    sub-word's vector and gradient are those of the padded batch; every sub-word has one place, within its row."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from tage_model.model import Encoder, pack_rows
+
+    torch.manual_seed(0)
+    encoder = Encoder(load_encoder(tiny_config().encoder)).eval()  # eval: no dropout, the same arithmetic twice
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.lists(st.integers(1, 12), min_size=2, max_size=9), st.integers(0, 10_000))
+    def check(lengths, seed):
+        g = torch.Generator().manual_seed(seed)
+        B, S = len(lengths), max(lengths)
+        real = torch.arange(S)[None] < torch.tensor(lengths)[:, None]
+        ids = torch.randint(5, 90, (B, S), generator=g) * real
+        rows, where, position, attend = pack_rows(real)
+        places = list(zip(*(w.tolist() for w in where)))
+        assert len(set(places)) == len(places) == sum(lengths) and rows <= B
+        assert all(0 <= r < rows and 0 <= c < S for r, c in places)
+        assert position.tolist() == [p for n in lengths for p in range(n)]
+        assert attend.shape == (rows, S, S) and bool(attend.diagonal(dim1=1, dim2=2).all())
+        pool = torch.eye(S)[None].expand(B, S, S) * real[:, :, None]  # one word per sub-word, padding pooled to 0
+        outs, grads = [], []
+        for pack in (False, True):
+            Encoder.pack = pack
+            try:
+                encoder.zero_grad()
+                out = encoder(ids, real.long(), pool)
+                (out * torch.randn(out.shape, generator=torch.Generator().manual_seed(seed))).sum().backward()
+            finally:
+                Encoder.pack = True
+            outs.append(out.detach())
+            grads.append(encoder.bert.encoder.layer[0].attention.self.query.weight.grad.clone())
+        assert torch.allclose(outs[0], outs[1], atol=1e-5)
+        assert torch.allclose(grads[0], grads[1], atol=1e-4)
+
+    check()
+
+
 def test_bio_tags_are_the_best_valid_sequence():
     """bio_tags against every tag sequence of small rows: the most probable one in which each I-c follows B-c or
     I-c; and the argmax itself where that is valid. Tags: O, B-a, I-a, B-b, I-b."""
