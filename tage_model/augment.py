@@ -2,12 +2,11 @@
 the same detector class (``train.augment``), so that grounding learns words the training split never uses.
 
 A grounded name is a BIO chunk of the grounding layer (``B-mug I-mug``). Its replacement is drawn from the
-class's names: the lexicon of the class in the model's vocabulary, the lexicons of the classes of other
-installed vocabularies that map onto it (``maps_from``: alfred-objects gives tage-release's ``chair``
-"armchair", "recliner", "easy chair", ...), the class name itself, and every name the training split grounds
-to the class. The tag stays; task and argument spans around the name stretch or shrink with it. A name that a
-task or argument boundary cuts (a span starting or ending inside it) is left alone, as there is no right place
-for that boundary in a replacement of another length.
+class's names (tage_model/lexicon.py: the class name, its lexicon, and those of the classes of other installed
+vocabularies that map onto it: alfred-objects gives tage-release's ``chair`` "armchair", "recliner", "easy
+chair", ...) and every name the training split grounds to the class. The tag stays; task and argument spans
+around the name stretch or shrink with it. A name that a task or argument boundary cuts (a span starting or
+ending inside it) is left alone, as there is no right place for that boundary in a replacement of another length.
 
 The swaps are drawn from ``random.Random(f"{seed}:{epoch}:{index}")``, so a resumed run sees the instructions an
 uninterrupted one would.
@@ -21,9 +20,9 @@ from dataclasses import dataclass
 from functools import cache
 
 from tage_data.grounding import chunks as bio_chunks
-from tage_data.inventory import installed_vocabularies, load_vocabulary
 
 from .data import Example, Labels
+from .lexicon import class_names
 
 
 @dataclass(frozen=True)
@@ -53,26 +52,10 @@ class NameSwaps:
 
     @classmethod
     def build(cls, labels: Labels, examples: list[Example]) -> "NameSwaps":
-        vocabulary = load_vocabulary(labels.vocabulary)
-        b_tag = {c.name: _tag_index(labels)[f"B-{c.name}"] for c in vocabulary.classes}
+        b_tag = _tag_index(labels)
         names: dict[int, list[tuple[str, ...]]] = defaultdict(list)
-
-        def add(class_name: str, phrase: str) -> None:
-            words = tuple(phrase.replace("_", " ").lower().split())
-            if class_name in b_tag and words:
-                names[b_tag[class_name]].append(words)
-
-        for c in vocabulary.classes:
-            add(c.name, c.name)
-            for phrase in c.lexicon:
-                add(c.name, phrase)
-        prefix = vocabulary.key + ":"
-        for other in installed_vocabularies().values():
-            for c in other.classes:
-                for source in c.maps_from:
-                    if source.startswith(prefix):
-                        for phrase in c.lexicon:  # (its own class names are not phrases: "AlarmClock")
-                            add(source[len(prefix):], phrase)
+        for class_name, forms in class_names(labels.vocabulary).items():
+            names[b_tag[f"B-{class_name}"]].extend(forms)
         for ex in examples:
             for ch in chunks(ex.tags, labels):
                 names[ch.tag].append(tuple(w.lower() for w in ex.tokens[ch.start: ch.end + 1]))

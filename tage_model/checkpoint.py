@@ -6,6 +6,7 @@
                            and the sha256 of the inventory files they came from
     encoder/               the encoder's architecture (config.json) and its tokenizer files
     metrics.json           dev scores of this checkpoint
+    lexicon.json           the class names the grounding head reads (only with model.lexicon = true)
 """
 
 from __future__ import annotations
@@ -19,14 +20,22 @@ from tage_data.errors import InputError
 
 from .config import Config
 from .data import Labels
+from .lexicon import LEXICON_FILE, ClassLexicon
 
 WEIGHTS = "model.safetensors"
 
 
-def build_model(cfg: Config, bert, labels: Labels):
+def build_model(cfg: Config, bert, labels: Labels, lexicon=None):
+    """The model of ``cfg``. ``lexicon``: its :class:`~tage_model.lexicon.ClassLexicon` when ``model.lexicon`` is
+    set (a loaded model's own; None: built from the installed vocabularies, for a new run)."""
     if cfg.model.kind == "tage":
         from .model import TagE
-        return TagE(cfg.model, bert, labels)
+        if cfg.model.lexicon and lexicon is None:
+            lexicon = ClassLexicon.of(labels.vocabulary)
+        return TagE(cfg.model, bert, labels, lexicon if cfg.model.lexicon else None)
+    if cfg.model.lexicon:
+        raise InputError("model.lexicon is a setting of the tagE model, not of the baseline",
+                         fix="leave model.lexicon out with model.kind=bio")
     if cfg.model.kind == "bio":
         from .baseline import BioTagger
         return BioTagger(cfg.model, bert, labels)
@@ -50,6 +59,8 @@ def save_model(folder: Path, model, cfg: Config, labels: Labels, tokenizer, metr
         model.encoder.bert.config.to_json_file(str(enc / "config.json"))
         tokenizer.save_pretrained(str(enc))
         (tmp / "metrics.json").write_text(json.dumps(metrics or {}, indent=2) + "\n", encoding="utf-8")
+        if getattr(model, "lexicon", None) is not None:
+            (tmp / LEXICON_FILE).write_text(model.lexicon.to_json(), encoding="utf-8")
         if extra is not None:
             extra(tmp)  # more files that must appear together with the weights (training state)
 
@@ -66,11 +77,24 @@ def load_model(folder: Path | str):
     labels = Labels.from_file(folder / "inventories.json")
     tokenizer = AutoTokenizer.from_pretrained(str(folder / "encoder"), use_fast=True)
     bert = encoder_from_config(json.loads((folder / "encoder" / "config.json").read_text(encoding="utf-8")))
-    model = build_model(cfg, bert, labels)
+    model = build_model(cfg, bert, labels, saved_lexicon(folder, labels) if cfg.model.lexicon else None)
     model.load_state_dict(_fitting_weights(model, folder, "train the model again with this version of tage "
                                                           "(the layout of the decoders changed)"), strict=True)
     model.eval()
     return model, tokenizer, cfg, labels
+
+
+def saved_lexicon(folder: Path, labels: Labels):
+    """The class names a model trained with ``model.lexicon`` reads (its ``lexicon.json``)."""
+    lexicon = ClassLexicon.from_file(folder / LEXICON_FILE)
+    classes = {t[2:] for t in labels.tags if t != "O"}
+    stray = sorted({c for names in lexicon.phrases.values() for c in names} - classes)
+    if lexicon.vocabulary != labels.vocabulary or stray:
+        raise InputError(f"the lexicon is not of the model's vocabulary {labels.vocabulary}"
+                         + (f" (classes {', '.join(stray[:3])} are not its)" if stray else
+                            f" but of {lexicon.vocabulary}"),
+                         file=str(folder / LEXICON_FILE), fix="copy the whole model folder `tage train` wrote")
+    return lexicon
 
 
 def saved_config(path: Path) -> Config:
@@ -117,7 +141,7 @@ def _fitting_weights(model, folder: Path, fix: str) -> dict:
 # The settings that make the weights of two runs interchangeable (layer sizes, what the encoder is, how words
 # are read from it); the others (dropout, decoding limits, max_subwords, everything in [train]) may differ.
 ARCHITECTURE = {"encoder": ("name", "pooling", "tiny_hidden", "tiny_layers"),
-                "model": ("kind", "hidden", "type_dim", "attention", "grounding_feeds_arguments")}
+                "model": ("kind", "hidden", "type_dim", "attention", "grounding_feeds_arguments", "lexicon")}
 
 
 def init_from(model, folder: Path | str, cfg: Config, labels: Labels) -> None:

@@ -1,6 +1,6 @@
 """The tagE model (Sarkar et al., EMNLP 2023 Findings, "Proposed Framework"), in one file.
 
-    words ──encoder──> h (B,N,H) ──FFN──> grounding BIO tags g (B,N,K)
+    words ──encoder──> h (B,N,H) ──FFN──> grounding BIO tags g (B,N,K)  (+ lexicon prior: model.lexicon)
     task decoder (LSTM):      step j: [attention(h); Σ previous task vectors b] -> task hidden hT_j
       task span detector:     BiLSTM([h; hT_j]) -> p(start), p(end), span vector u_j, task type v_j -> b_j = [u_j; t_j]
     argument decoder (LSTM):  per task j, step k: [hT_j; attention([h; g]); Σ previous argument vectors c]
@@ -27,6 +27,7 @@ from torch import nn
 
 from .config import ModelConfig
 from .data import Batch, Labels
+from .lexicon import ClassLexicon
 
 NEG = -1e9  # masked score: exp() is 0, and 0 * NEG stays finite (unlike -inf)
 
@@ -376,14 +377,24 @@ def _nll(logp, target, keep):
     return -torch.where(keep, picked, torch.zeros_like(picked)).sum()
 
 
+# The lexicon prior's bias is LEXICON_SCALE x its parameter: the heads' rate (1e-3 an Adam step) moves the bias by
+# about 1 over a whole run, too little against logits of ~10; scaled, it can go anywhere from 0 to ~10.
+LEXICON_SCALE = 10.0
+
+
 class TagE(nn.Module):
-    def __init__(self, cfg: ModelConfig, bert: nn.Module, labels: Labels):
+    def __init__(self, cfg: ModelConfig, bert: nn.Module, labels: Labels, lexicon: ClassLexicon | None = None):
         super().__init__()
-        self.cfg, self.labels = cfg, labels
+        self.cfg, self.labels, self.lexicon = cfg, labels, lexicon
         H, D, K = bert.config.hidden_size, cfg.hidden, len(labels.tags)
         self.encoder = Encoder(bert)
         self.dropout = nn.Dropout(cfg.dropout)
         self.grounding = nn.Linear(H, K)
+        if lexicon is not None:
+            # One bias for a name's first word (B- tags) and one for the rest (I-), the same for every class.
+            self.lexicon_bias = nn.Parameter(torch.full((2,), 2.0 / LEXICON_SCALE))
+            inside = torch.tensor([t.startswith("I-") for t in labels.tags])
+            self.register_buffer("lexicon_inside", inside, persistent=False)
         arg_in = H + (K if cfg.grounding_feeds_arguments else 0)
         spans = SpanDetector if cfg.span_detector == "per_step" else partial(SharedSpanDetector, attention=cfg.attention)
         self.task_spans = spans(H, D, len(labels.task_types), cfg.type_dim, cfg.dropout)
@@ -396,7 +407,12 @@ class TagE(nn.Module):
     # -- the three parts ---------------------------------------------------------------------------------
     def encode(self, batch: Batch):
         h = self.dropout(self.encoder(batch.input_ids, batch.attention_mask, batch.pool))  # (B,N,H)
-        return h, self.grounding(h)  # (B,N,H), (B,N,K) grounding logits
+        ground = self.grounding(h)  # (B,N,K) grounding logits
+        if self.lexicon is not None:
+            at = self.lexicon.tag_positions([e.tokens for e in batch.examples], self.labels.tags).to(h.device)  # (X,3)
+            bias = LEXICON_SCALE * self.lexicon_bias[self.lexicon_inside[at[:, 2]].long()]  # (X,): B- or I- bias
+            ground = ground.index_put(tuple(at.T), bias.to(ground.dtype), accumulate=True)
+        return h, ground
 
     def argument_states(self, h, ground_logits):
         if not self.cfg.grounding_feeds_arguments:
