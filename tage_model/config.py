@@ -82,6 +82,10 @@ class TrainConfig:
     # of vocabularies that map from it, e.g. alfred-objects for tage-release) or a name the training split
     # grounds to that class (tage_model/augment.py). 0: no augmentation.
     augment: float = 0.0
+    # Which names a swap draws from: "same" (another name of the same class) or "role" (a name of a class drawn
+    # uniformly from those the training split grounds in arguments of the same type; the tag follows the name),
+    # so that a class the split grounds twice is learned as often as a common one.
+    augment_classes: str = "same"
     lr: float = 1e-4  # the paper's; used for the encoder, and for the heads unless head_lr is set
     head_lr: float | None = None
     weight_decay: float = 0.01
@@ -159,6 +163,7 @@ CHOICES = {
     "train.select_on": ("f1", "f1_grounded"),
     "train.schedule": ("constant", "linear"),
     "train.ungrounded": ("outside", "unknown"),
+    "train.augment_classes": ("same", "role"),
 }
 
 

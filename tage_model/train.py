@@ -233,9 +233,12 @@ def train(cfg: Config, log=None) -> TrainResult:
 
     per_step = t.batch_size * world
     lengths = [len(e.tokens) for e in train_ex]  # (before name swaps: a batch's lengths are close, not equal)
-    swaps = NameSwaps.build(labels, train_ex) if t.augment > 0 else None
-    if swaps is not None:
+    swaps = NameSwaps.build(labels, train_ex, t.augment_classes) if t.augment > 0 else None
+    if swaps is not None and swaps.roles is None:
         log(f"name swaps (train.augment={t.augment}): {len(swaps)} classes with more than one name")
+    elif swaps is not None:
+        log(f"name swaps (train.augment={t.augment}, across the classes of an argument type): "
+            f"{len(swaps.roles)} argument types, {len(swaps)} classes with names")
     total_steps = t.epochs * math.ceil(len(train_ex) / per_step)  # every epoch has this many batches
     start_time, stopped = time.monotonic(), "epochs"
     progress = _progress(main and t.progress)

@@ -142,3 +142,64 @@ def test_probability_zero_swaps_nothing_and_one_swaps_every_free_name():
         cups.add(tuple(new.tokens[cup.start: cup.end + 1]))
         tables.add(tuple(new.tokens[table.start: table.end + 1]))
     assert cups == set(SWAPS.names[B["cup"]]) and tables == set(SWAPS.names[B["table"]])
+
+
+# Swaps across the classes of an argument type (train.augment_classes = "role"): a Theme's cup may become a
+# table only if the training split grounds a table in some Theme.
+THEME, GOAL = 2, 3
+ROLE_SWAPS = NameSwaps(dict(SWAPS.names) | {B["chair"]: [("chair",)]}, LABELS,
+                       {THEME: [B["cup"], B["chair"]], GOAL: [B["table"], B["sofa"], B["chair"]]})
+
+
+@st.composite
+def role_examples(draw):
+    ex = draw(examples())
+    labels = [[(s, e, draw(st.sampled_from([THEME, GOAL]))) for s, e, _ in args] for args in ex.arguments]
+    return Example(ex.tokens, ex.tasks, labels, ex.tags)
+
+
+@settings(max_examples=300, deadline=None)
+@given(role_examples(), st.integers(0, 10_000))
+def test_a_role_swap_draws_a_class_of_the_argument_type_around_the_name_and_keeps_every_other_word(ex, seed):
+    new = ROLE_SWAPS.swap(ex, random.Random(seed), 1.0)
+    assert len(new.tokens) == len(new.tags) and _outside(new) == _outside(ex)
+    old_chunks, new_chunks = chunks(ex.tags, LABELS), chunks(new.tags, LABELS)
+    assert len(old_chunks) == len(new_chunks)
+    spans = [a for args in ex.arguments for a in args]
+    for c_old, c_new in zip(old_chunks, new_chunks):
+        words = tuple(new.tokens[c_new.start: c_new.end + 1])
+        if c_new.tag == c_old.tag and words == tuple(ex.tokens[c_old.start: c_old.end + 1]):
+            continue  # not swapped (or drew itself)
+        around = [a for a in spans if a[0] <= c_old.start and c_old.end <= a[1]]
+        width = min(e - s for s, e, _ in around)
+        allowed = {t for s, e, role in around if e - s == width for t in ROLE_SWAPS.roles[role]}
+        assert c_new.tag in allowed and words in ROLE_SWAPS.names[c_new.tag]
+    for (s, e, label), (s2, e2, label2) in zip([a for args in ex.arguments for a in args],
+                                               [a for args in new.arguments for a in args]):
+        assert label == label2 and 0 <= s2 <= e2 < len(new.tokens)
+
+
+def test_a_role_swap_changes_the_class_and_its_tags_and_leaves_names_outside_arguments_alone():
+    # "put the cup on the table": the cup is a Theme, the table a Goal; "the sofa" is in no argument.
+    ex = Example(["put", "the", "cup", "on", "the", "table", "near", "the", "sofa"], [(0, 0, 1)],
+                 [[(1, 2, THEME), (4, 5, GOAL)]], [0, 0, B["cup"], 0, 0, B["table"], 0, 0, B["sofa"]])
+    seen = {}
+    for k in range(60):
+        new = ROLE_SWAPS.swap(ex, random.Random(k), 1.0)
+        cup, table, sofa = chunks(new.tags, LABELS)
+        seen.setdefault("theme", set()).add(cup.tag)
+        seen.setdefault("goal", set()).add(table.tag)
+        assert new.tokens[sofa.start:] == ["sofa"] and sofa.tag == B["sofa"]
+        assert new.arguments[0][0] == (1, cup.end, THEME) and new.arguments[0][1][1] == table.end
+        if cup.tag == B["chair"]:
+            assert new.tokens[cup.start: cup.end + 1] == ["chair"] and new.tags[cup.start] == B["chair"]
+    assert seen == {"theme": {B["cup"], B["chair"]}, "goal": {B["table"], B["sofa"], B["chair"]}}
+
+
+def test_role_swaps_are_built_from_the_argument_types_the_training_split_grounds():
+    seen = [Example(["take", "the", "cup"], [(0, 0, 1)], [[(1, 2, THEME)]], [0, 0, B["cup"]]),
+            Example(["go", "to", "the", "couch"], [(0, 0, 1)], [[(2, 3, GOAL)]], [0, 0, 0, B["sofa"]])]
+    swaps = NameSwaps.build(LABELS, seen, "role")
+    assert swaps.roles == {THEME: [B["cup"]], GOAL: [B["sofa"]]}
+    assert ("cd",) in swaps.names[LABELS.tags.index("B-cd")]  # a class with one name counts across classes
+    assert NameSwaps.build(LABELS, seen).roles is None

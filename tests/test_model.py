@@ -215,7 +215,9 @@ def _corpus(tmp_path) -> Path:
     return tmp_path / "corpus"
 
 
-@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5"]], ids=["plain", "bucket+swaps"])
+@pytest.mark.parametrize("recipe", [[], ["train.bucket=true", "train.augment=0.5"],
+                                    ["train.augment=0.5", "train.augment_classes=role"]],
+                         ids=["plain", "bucket+swaps", "role-swaps"])
 def test_training_is_deterministic_and_resumes_exactly(tmp_path, recipe):
     from safetensors.torch import load_file
 
@@ -369,7 +371,10 @@ def test_config_file_overrides_and_errors(tmp_path):
         load_config(None, ["train.augment=1.5"])
     with pytest.raises(InputError, match="model.span_detector must be one of per_step, shared, not 'once'"):
         load_config(None, ["model.span_detector=once"])
+    with pytest.raises(InputError, match="train.augment_classes must be one of same, role, not 'any'"):
+        load_config(None, ["train.augment_classes=any"])
     assert load_config(None, ["train.augment=1", "train.bucket=true"]).train.augment == 1.0
+    assert load_config(None, ["train.augment_classes=role"]).train.augment_classes == "role"
     bad = tmp_path / "c.toml"
     bad.write_text("[train\nlr=1")
     with pytest.raises(InputError, match="not valid TOML"):
