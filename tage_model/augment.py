@@ -4,8 +4,8 @@
 ``train.augment_classes`` says which names: ``"same"``, another name of the same detector class; ``"role"``, a
 name of a class drawn uniformly from those the training split grounds in arguments of the same type (the innermost
 argument around the name: a Theme's cup may become a cd or a book, a Goal's table a shelf or a bed, a Recipient's
-person stays a person). The tag follows the name. A class the training split grounds twice ("cd" in release
-train; 59 times in its test) then appears about as often as "table" in the swapped names.
+person stays a person). The tag follows the name. A class the training split grounds twice (``cd`` in release
+train; 71 times in its test) then appears about as often as "table" in the swapped names.
 
 A grounded name is a BIO chunk of the grounding layer (``B-mug I-mug``). Its replacement is drawn from the
 class's names (tage_model/lexicon.py: the class name, its lexicon, and those of the classes of other installed
@@ -74,6 +74,8 @@ class NameSwaps:
 
     @classmethod
     def build(cls, labels: Labels, examples: list[Example], classes: str = "same") -> "NameSwaps":
+        if classes not in ("same", "role"):
+            raise ValueError(f"classes must be 'same' or 'role', not {classes!r}")
         b_tag = _tag_index(labels)
         names: dict[int, list[tuple[str, ...]]] = defaultdict(list)
         for class_name, forms in class_names(labels.vocabulary).items():
@@ -84,8 +86,6 @@ class NameSwaps:
                 names[ch.tag].append(tuple(w.lower() for w in ex.tokens[ch.start: ch.end + 1]))
                 for role in _roles(ex, ch):
                     roles[role].add(ch.tag)
-        if classes not in ("same", "role"):
-            raise ValueError(f"classes must be 'same' or 'role', not {classes!r}")
         return cls(names, labels, {r: sorted(t) for r, t in roles.items()} if classes == "role" else None)
 
     def __len__(self) -> int:
@@ -100,10 +100,11 @@ class NameSwaps:
         return sorted({t for role in _roles(ex, ch) for t in self.roles.get(role, ())})
 
     def swap(self, ex: Example, rng: random.Random, p: float) -> Example:
-        """``ex`` with each of its swappable names replaced, with probability ``p``, by another name (of its class or argument type)."""
+        """``ex`` with each of its swappable names replaced, with probability ``p``, by another name (of its class,
+        or of its argument type's classes)."""
         spans = [t[:2] for t in ex.tasks] + [a[:2] for args in ex.arguments for a in args]
         starts, ends = {s for s, _ in spans}, {e for _, e in spans}
-        plan = []  # (chunk, new words), left to right
+        plan = []  # (chunk, B- tag, new words), left to right
         for ch in chunks(ex.tags, self.labels):
             classes = self._candidates(ex, ch)
             if not classes or rng.random() >= p:
