@@ -69,8 +69,9 @@ class NameSwaps:
         least = 1 if roles is not None else 2  # a swap within a class needs a second name
         self.names = {tag: sorted(set(forms)) for tag, forms in names.items() if len(set(forms)) >= least}
         self.labels = labels
+        named = set(self.names)
         self.roles = None if roles is None else \
-            {r: sorted(set(tags) & set(self.names)) for r, tags in roles.items() if set(tags) & set(self.names)}
+            {r: sorted(set(tags) & named) for r, tags in roles.items() if set(tags) & named}
 
     @classmethod
     def build(cls, labels: Labels, examples: list[Example], classes: str = "same") -> "NameSwaps":

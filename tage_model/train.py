@@ -239,6 +239,8 @@ def train(cfg: Config, log=None) -> TrainResult:
     elif swaps is not None:
         log(f"name swaps (train.augment={t.augment}, across the classes of an argument type): "
             f"{len(swaps.roles)} argument types, {len(swaps)} classes with names")
+    elif t.augment_classes != "same":
+        log(f"train.augment_classes={t.augment_classes} does nothing while train.augment is 0: set train.augment=0.2")
     total_steps = t.epochs * math.ceil(len(train_ex) / per_step)  # every epoch has this many batches
     start_time, stopped = time.monotonic(), "epochs"
     progress = _progress(main and t.progress)
