@@ -98,17 +98,24 @@ def main() -> None:
     ap.add_argument("--only-baseline", action="store_true")
     ap.add_argument("--set", nargs="*", default=[], help="config overrides for the tagE runs, e.g. train.head_lr=1e-3")
     ap.add_argument("--baseline-set", nargs="*", default=[], help="config overrides for the baseline runs")
+    ap.add_argument("--errata", action="store_true",
+                    help="import the release with the errata that ship with tagE (tage import tage-release --errata)")
     args = ap.parse_args()
 
     release = SHARED / "corpora" / "tage-release"
     if not release.exists():
         print(f"skipped: the tagE release is not at {release}")
         return
-    from tage_data.converters.release import import_release
+    from tage_data.converters.release import REPAIR_LOG, import_release
+    from tage_data.errata import bundled_errata
 
     corpus = args.out / "corpus"
     if not (corpus / "manifest.json").exists():
-        import_release(release, corpus)
+        import_release(release, corpus, errata=bundled_errata("tage-release") if args.errata else None)
+    corrected = '"action": "corrected"' in (corpus / REPAIR_LOG).read_text(encoding="utf-8")
+    if corrected != args.errata:  # a corpus left by an earlier run with the other choice
+        sys.exit(f"{corpus} was imported {'with' if corrected else 'without'} the errata; "
+                 f"{'drop' if corrected else 'add'} --errata or use another --out")
     results = []
     kinds = ([] if args.only_baseline else ["tage"]) + ([] if args.skip_baseline else ["bio"])
     for kind in kinds:

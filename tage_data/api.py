@@ -79,11 +79,12 @@ def load(source: Path | str, split: str | None = None) -> dict[str, list[Instruc
 
 
 def validate(*paths: Path | str, select: Iterable[str] = (), ignore: Iterable[str] = (),
-             unusual_arguments: bool = False, cross_checks: bool = True,
+             unusual_arguments: bool = False, grounding_names: bool = False, cross_checks: bool = True,
              summary: ValidationSummary | None = None) -> list[Finding]:
     """Every finding of the strict validator on ``paths`` (corpus folders, ``.jsonl`` files, release CSVs or
     folders), in file order; the same checks and codes as ``tage validate``. ``select``/``ignore`` take codes
     or prefixes (``"TG1"``). Pass a :class:`ValidationSummary` to get the counts as well."""
     options = ValidationOptions(select=frozenset(select), ignore=frozenset(ignore),
-                                unusual_arguments=unusual_arguments, cross_checks=cross_checks)
+                                unusual_arguments=unusual_arguments, grounding_names=grounding_names,
+                                cross_checks=cross_checks)
     return list(validate_paths(paths, options, summary))

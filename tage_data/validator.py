@@ -15,6 +15,8 @@ from pathlib import Path
 
 from .atomic import recover_directory
 from .checks import check_instruction, unusual_argument_findings
+from .class_names import NameTable
+from .grounding_names import grounding_name_findings
 from .codecs.release_csv import CsvProblem, read_release_csv
 from .corpus import MANIFEST, iter_lines, parse_line
 from .errors import InputError
@@ -32,6 +34,7 @@ from .text import identity_key
 @dataclass
 class ValidationOptions:
     unusual_arguments: bool = False  # TG205 warnings (opt-in: the paper's table is not exhaustive)
+    grounding_names: bool = False  # TG407-TG409 warnings (opt-in: corpora ground by their own conventions)
     select: frozenset[str] = frozenset()  # only these codes (prefixes allowed), if given
     ignore: frozenset[str] = frozenset()  # drop these codes (prefixes allowed)
     test_prefix: str = "test"  # splits whose names start with this are test splits (test, tests_seen, ...)
@@ -179,6 +182,18 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
             known[key] = find_vocabulary(key)
         return known[key]
 
+    tables: dict[str, NameTable | None] = {}
+
+    def table_of(key: str) -> NameTable | None:
+        if key not in tables:
+            vocabulary = vocab_loader(key)
+            tables[key] = None if vocabulary is None else NameTable.of(vocabulary)
+        return tables[key]
+
+    def opt_in(ins: Instruction) -> list[Finding]:
+        found = unusual_argument_findings(ins, inv) if options.unusual_arguments else []
+        return found + (grounding_name_findings(ins, table_of) if options.grounding_names else [])
+
     for target in expand_paths(paths):
         members: list[Member | Path]
         if target.is_dir():
@@ -200,8 +215,7 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
                     problems.clear()
                     a = analyse_row(row, split, inv, vocab)
                     found = list(a.findings)
-                    if options.unusual_arguments:
-                        found += [_at(f, str(file), row.line, a.instruction.id) for f in unusual_argument_findings(a.instruction, inv)]
+                    found += [_at(f, str(file), row.line, a.instruction.id) for f in opt_in(a.instruction)]
                     if options.cross_checks:
                         found += cross.add(row.input, split, _annotation_key(a.instruction), str(file), row.line, None)
                     yield from emit(found)
@@ -210,7 +224,7 @@ def validate_paths(paths: Iterable[Path | str], options: ValidationOptions | Non
             if isinstance(member, Member):
                 yield from emit(filter(None, [edited_finding(member)]))
             records = [0]
-            yield from emit(_validate_jsonl(file, inv, options, cross, summary, vocab_loader, records))
+            yield from emit(_validate_jsonl(file, inv, options, cross, summary, vocab_loader, opt_in, records))
             if isinstance(member, Member):
                 yield from emit(filter(None, [member.count_finding(records[0])]))
 
@@ -248,7 +262,7 @@ def _starts_with_bom(file: Path) -> bool:
 
 
 def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossChecks, summary: ValidationSummary,
-                    vocab_loader, records: list[int]) -> Iterator[Finding]:
+                    vocab_loader, opt_in, records: list[int]) -> Iterator[Finding]:
     """Findings of one JSON Lines file; ``records[0]`` counts its (non-blank) lines, for the manifest's count."""
     if _starts_with_bom(file):  # looked at apart from the lines: a reader may strip it (RFC 8259 allows that)
         yield Finding(str(file), 1, "TG706", "file starts with a UTF-8 byte-order mark (ignored)",
@@ -261,9 +275,7 @@ def _validate_jsonl(file: Path, inv, options: ValidationOptions, cross: _CrossCh
         except InputError as e:
             yield _unreadable(file, lineno, line, e)
             continue
-        found = check_instruction(ins, inv, vocab_loader)
-        if options.unusual_arguments:
-            found += unusual_argument_findings(ins, inv)
+        found = check_instruction(ins, inv, vocab_loader) + opt_in(ins)
         for f in found:
             _at(f, str(file), lineno, ins.id)
         yield from found

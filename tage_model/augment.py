@@ -8,7 +8,7 @@ person stays a person). The tag follows the name. A class the training split gro
 train; 71 times in its test) then appears about as often as "table" in the swapped names.
 
 A grounded name is a BIO chunk of the grounding layer (``B-mug I-mug``). Its replacement is drawn from the
-class's names (tage_model/lexicon.py: the class name, its lexicon, and those of the classes of other installed
+class's names (tage_data/class_names.py: the class name, its lexicon, and those of the classes of other installed
 vocabularies that map onto it: alfred-objects gives tage-release's ``chair`` "armchair", "recliner", "easy
 chair", ...) and every name the training split grounds to the class. The tag stays; task and argument spans
 around the name stretch or shrink with it. A name that a task or argument boundary cuts (a span starting or
@@ -25,10 +25,10 @@ from collections import defaultdict
 from dataclasses import dataclass
 from functools import cache
 
+from tage_data.class_names import class_names
 from tage_data.grounding import chunks as bio_chunks
 
 from .data import Example, Labels
-from .lexicon import class_names
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,8 @@ from tage_model.checkpoint import build_model, init_from, load_model, save_model
 from tage_model.config import load_config  # noqa: E402
 from tage_model.data import Labels, collate, example_from_text  # noqa: E402
 from tage_model.encoders import load_encoder, load_tokenizer  # noqa: E402
-from tage_model.lexicon import LEXICON_FILE, ClassLexicon, class_names  # noqa: E402
+from tage_data.class_names import class_names  # noqa: E402
+from tage_model.lexicon import LEXICON_FILE, ClassLexicon  # noqa: E402
 
 VOCAB = "tage-release@1"
 

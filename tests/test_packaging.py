@@ -78,6 +78,13 @@ def test_the_wheel_works_outside_the_checkout(core_venv, tmp_path):
     assert json.loads(r.stdout)["splits"]["test"]["instructions"] == 67
     r = _tage(core_venv, "corpus", "list", cwd=work)
     assert r.returncode == 0 and "tage-release" in r.stdout and "huric" in r.stdout, r.stderr
+    # the errata ship as data: the wheel's copy loads, and the opt-in checks run with the core alone
+    r = subprocess.run([str(core_venv / "bin" / "python"), "-c", "from tage_data.errata import bundled_errata, "
+                        "load_errata; print(len(load_errata(bundled_errata('tage-release')).entries))"],
+                       capture_output=True, text=True, cwd=work)
+    assert r.returncode == 0 and int(r.stdout) > 0, r.stderr
+    r = _tage(core_venv, "validate", corpus, "--grounding-names", cwd=work)
+    assert r.returncode == 0, r.stdout + r.stderr
 
     # the scorer needs no model package: gold against itself is a perfect score
     r = _tage(core_venv, "evaluate", "--gold", corpus, "--pred", corpus / "test.jsonl", "--split", "test",

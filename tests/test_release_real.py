@@ -2,6 +2,7 @@
 
 import csv
 import json
+from collections import Counter
 
 import pytest
 
@@ -10,7 +11,7 @@ from tage_data.codecs.spanstring import scan_span_string
 from tage_data.checks import canonicalize_types
 from tage_data.corpus import read_instructions, read_manifest
 from tage_data.inventory import load_inventory
-from tage_data.validator import validate_paths
+from tage_data.validator import ValidationOptions, validate_paths
 
 pytestmark = pytest.mark.shared
 
@@ -103,3 +104,35 @@ def test_export_reproduces_every_rows_meaning(release_dir, imported_release, tmp
     assert compared == 1942
     # the one row whose columns disagree (train line 1014): the span column wins, so seq2seq gains the argument
     assert differing == [("train", 1014)]
+
+
+def test_grounding_name_checks_on_the_release(release_dir, imported_release):
+    """TG407-TG409 on the release, verified by hand: train.csv line 27 grounds `closet` on a word one letter from
+    it (its CD is left ungrounded), lines 1134-1142 ground five blocks as `person`, line 1017 a modifier beside
+    its noun. The canonical import gives the same findings as the CSVs."""
+    options = ValidationOptions(grounding_names=True, select=frozenset({"TG407", "TG408", "TG409"}))
+    found = list(validate_paths([release_dir], options))
+    got = {(f.file.rsplit("/", 1)[-1], f.line, f.code) for f in found}
+    assert {("train.csv", 27, "TG408"), ("train.csv", 1134, "TG407"), ("train.csv", 1142, "TG407"),
+            ("train.csv", 1017, "TG409")} <= got
+    assert Counter(f.code for f in found) == {"TG407": 13, "TG408": 3, "TG409": 38}
+    canonical = list(validate_paths([imported_release], options))
+    assert sorted((f.id, f.code, f.text) for f in canonical) == sorted((f.id, f.code, f.text) for f in found)
+
+
+def test_the_bundled_errata_fit_the_release_and_touch_train_only(release_dir, imported_release, tmp_path):
+    from tage_data.converters.release import import_release
+    from tage_data.errata import bundled_errata, load_errata
+
+    out = tmp_path / "corrected"
+    report = import_release(release_dir, out, errata=bundled_errata("tage-release"))
+    assert report.corrected == len(load_errata(bundled_errata("tage-release")).entries) == 8
+    for split in ("dev", "test"):
+        assert (out / f"{split}.jsonl").read_bytes() == (imported_release / f"{split}.jsonl").read_bytes()
+    plain = {i.id: i for i in read_instructions(imported_release / "train.jsonl")}
+    fixed = {i.id: i for i in read_instructions(out / "train.jsonl")}
+    changed = sorted(k for k in plain if plain[k] != fixed[k])
+    assert changed == sorted(e.id for e in load_errata(bundled_errata("tage-release")).entries)
+    options = ValidationOptions(grounding_names=True, select=frozenset({"TG407", "TG408"}))
+    left = Counter((f.code, f.id.split("/")[1]) for f in validate_paths([out], options))
+    assert left == {("TG407", "train"): 4, ("TG407", "dev"): 1, ("TG407", "test"): 2, ("TG408", "test"): 1}

@@ -20,6 +20,7 @@ from ..checks import canonicalize_types, check_instruction
 from ..codecs.release_csv import CsvProblem, ReleaseRow, read_release_csv
 from ..codecs.seq2seq import Seq2SeqTask, parse_seq2seq
 from ..codecs.spanstring import scan_span_string
+from ..errata import apply_erratum, load_errata
 from ..errors import InputError, ParseError
 from ..findings import Finding
 from ..grounding import tags_from_chunks
@@ -186,6 +187,7 @@ class ImportReport:
     repaired_rows: int = 0
     repairs: int = 0
     needs_review: list[str] = field(default_factory=list)
+    corrected: int = 0  # rows changed by an erratum (--errata)
     log: list[dict] = field(default_factory=list)  # one entry per repair or unrepairable finding: repairs.jsonl
 
 
@@ -194,18 +196,31 @@ class ReleaseConverter(Converter[ImportReport]):
     ``tage-release`` imports another corpus written in the release's format: its ids and provenance name it,
     and its manifest says what its own recipe says, or, without one, nothing of a license or citation."""
 
-    def __init__(self, folder: Path | str, *, name: str = CORPUS):
+    def __init__(self, folder: Path | str, *, name: str = CORPUS, errata: Path | str | None = None):
         self.folder, self.name = Path(folder), name
         self.info = CorpusInfo.declared(name, description=f"{name}, imported from release-format CSV files by tage.")
         self.report = ImportReport()
+        self.errata_file = None if errata is None else Path(errata)
+        self.errata = None if errata is None else load_errata(errata)
+        if self.errata is not None and self.errata.corpus != name:
+            raise InputError(f"these errata are for {self.errata.corpus!r}, not {name!r}", file=str(errata),
+                             fix="pass the errata of the corpus you import")
 
     def inputs(self) -> tuple[Path, ...]:
         return (self.folder,)
 
     def instructions(self) -> Iterator[Instruction]:
         report = self.report
+        pending = self.errata.by_id() if self.errata is not None else {}
         for a in iter_release(self.folder, corpus=self.name):  # a file-level CSV error raises: nothing is written
             ins = a.instruction
+            erratum = pending.pop(ins.id, None)
+            if erratum is not None:
+                ins = apply_erratum(ins, erratum, str(self.errata_file))
+                report.corrected += 1
+                report.log.append({"id": ins.id, "file": Path(a.row.file).name, "line": a.row.line,
+                                   "code": erratum.finding, "action": "corrected", "message": erratum.why,
+                                   "text": str(self.errata_file.name)})
             report.rows += 1
             report.by_split[ins.split] = report.by_split.get(ins.split, 0) + 1
             if a.repairs:
@@ -219,12 +234,17 @@ class ReleaseConverter(Converter[ImportReport]):
                                        "action": "repaired" if f.repairable else "needs_review",
                                        "message": f.message, "text": f.text})
             yield ins
+        if pending:  # raised before the corpus is swapped in: nothing is written
+            raise InputError(f"{len(pending)} errata name no instruction of the release: {', '.join(sorted(pending)[:5])}",
+                             file=str(self.errata_file), fix="the errata are for another version of the corpus")
 
     def report_files(self) -> dict[str, str]:
         return {REPAIR_LOG: "".join(json.dumps(entry, ensure_ascii=False) + "\n" for entry in self.report.log)}
 
 
-def import_release(folder: Path | str, out: Path | str, *, name: str = CORPUS, allow_empty: bool = False) -> ImportReport:
+def import_release(folder: Path | str, out: Path | str, *, name: str = CORPUS, allow_empty: bool = False,
+                   errata: Path | str | None = None) -> ImportReport:
     """Convert a release folder into a canonical corpus at ``out`` (atomic), with ``repairs.jsonl`` beside
-    the instruction files: one line per repair or unrepairable finding, naming the row."""
-    return import_corpus(ReleaseConverter(folder, name=name), out, allow_empty=allow_empty)
+    the instruction files: one line per repair, unrepairable finding or erratum applied, naming the row.
+    ``errata``: a file of reviewed corrections (tage_data/errata.py) to apply."""
+    return import_corpus(ReleaseConverter(folder, name=name, errata=errata), out, allow_empty=allow_empty)

@@ -32,6 +32,8 @@ def validate(
     select: Annotated[str | None, typer.Option(help="Only these codes or code prefixes, comma-separated (e.g. TG1,TG508).")] = None,
     ignore: Annotated[str | None, typer.Option(help="Drop these codes or prefixes, comma-separated.")] = None,
     unusual_arguments: Annotated[bool, typer.Option(help="Also warn about argument types the paper does not list for a task type (TG205).")] = False,
+    grounding_names: Annotated[bool, typer.Option(help="Also warn about grounding chunks whose words name another "
+                                                  "class, sit beside their class's name or misspell it (TG407-TG409).")] = False,
     errors_only: Annotated[bool, typer.Option("--errors-only", help="Print errors, not warnings.")] = False,
     cross_checks: Annotated[bool, typer.Option("--cross/--no-cross", help="Checks across instructions (duplicates, "
                                                "conflicting annotations, test leakage); off keeps memory flat.")] = True,
@@ -52,7 +54,8 @@ def validate(
             msg.fail(f"no finding code starts with {code!r}", fix="see the code table in README.md")
     if not paths:
         msg.fail("nothing to validate", fix="give one or more corpus folders, .jsonl or .csv files")
-    options = ValidationOptions(unusual_arguments=unusual_arguments, select=_codes(select), ignore=_codes(ignore),
+    options = ValidationOptions(unusual_arguments=unusual_arguments, grounding_names=grounding_names,
+                                select=_codes(select), ignore=_codes(ignore),
                                 cross_checks=cross_checks, vocabularies=tuple(vocabulary or ()))
     summary = ValidationSummary()
     out = sys.stdout
