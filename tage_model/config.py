@@ -40,7 +40,7 @@ class ModelConfig:
     span_detector: str = "per_step"
     grounding_feeds_arguments: bool = True  # the paper: grounding softmax is an input of argument extraction
     # Not the paper's: the grounding head adds a learned bias to the tag of every class whose name (from the
-    # vocabulary's lexicons, tage_model/lexicon.py) a word begins or continues. One bias for all classes, so a
+    # vocabulary's lexicons, tage_data/class_names.py) a word begins or continues. One bias for all classes, so a
     # class whose names training hardly shows is grounded from what the others taught (benchmarks/RESULTS.md).
     lexicon: bool = False
     max_tasks: int = 10  # decoding steps at inference (the release has at most 8 tasks ...)

@@ -1,4 +1,5 @@
-"""The class names of a detector vocabulary (tage_model/lexicon.py) and the grounding head's lexicon prior."""
+"""The class names of a detector vocabulary (tage_data/class_names.py) and the grounding head's lexicon prior
+(tage_model/lexicon.py)."""
 
 from __future__ import annotations
 
