@@ -15,7 +15,8 @@ Every change names what it expects to find, so an erratum written for one versio
 change another: a mismatch, an unknown id, or an erratum left unused stops the import, and nothing is
 written. The corrected instruction passes the same data model as any other, and each erratum applied is logged
 in the corpus's ``repairs.jsonl`` with the action ``corrected``. The errata that ship with tagE are in
-``corpora/recipes/errata/`` and contain no sentence of the corpus (ids, token indices and tags only).
+``corpora/recipes/errata/`` and contain no sentence of the corpus: ids, token indices, tags, and reasons that
+quote a word at most.
 """
 
 from __future__ import annotations

@@ -16,11 +16,11 @@ from pathlib import Path
 from .atomic import recover_directory
 from .checks import check_instruction, unusual_argument_findings
 from .class_names import NameTable
-from .grounding_names import grounding_name_findings
 from .codecs.release_csv import CsvProblem, read_release_csv
 from .corpus import MANIFEST, iter_lines, parse_line
 from .errors import InputError
 from .findings import Finding
+from .grounding_names import grounding_name_findings
 from .inventory import (DEFAULT_VOCABULARY, Vocabulary, find_vocabulary, load_inventory, load_vocabulary,
                         load_vocabulary_file)
 from .jsonfile import BOM, loads_unique

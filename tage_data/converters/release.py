@@ -235,8 +235,9 @@ class ReleaseConverter(Converter[ImportReport]):
                                        "message": f.message, "text": f.text})
             yield ins
         if pending:  # raised before the corpus is swapped in: nothing is written
-            raise InputError(f"{len(pending)} errata name no instruction of the release: {', '.join(sorted(pending)[:5])}",
-                             file=str(self.errata_file), fix="the errata are for another version of the corpus")
+            raise InputError(f"{len(pending)} errata name no instruction of the release: "
+                             f"{', '.join(sorted(pending)[:5])}", file=str(self.errata_file),
+                             fix="the errata are for another version of the corpus")
 
     def report_files(self) -> dict[str, str]:
         return {REPAIR_LOG: "".join(json.dumps(entry, ensure_ascii=False) + "\n" for entry in self.report.log)}
