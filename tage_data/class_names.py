@@ -88,10 +88,6 @@ class NameTable:
                 return classes
         return ()
 
-    def classes_named(self, tokens: Sequence[str], plurals: bool = True) -> set[str]:
-        """Every class a name inside ``tokens`` names."""
-        return {c for _, _, classes in self.find(tokens, plurals) for c in classes}
-
 
 def singulars(word: str) -> list[str]:
     """The forms ``word`` may be the plural of, by the regular English endings ("boxes": "boxe", "box")."""
