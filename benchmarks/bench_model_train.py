@@ -112,7 +112,8 @@ def main() -> None:
     corpus = args.out / "corpus"
     if not (corpus / "manifest.json").exists():
         import_release(release, corpus, errata=bundled_errata("tage-release") if args.errata else None)
-    corrected = '"action": "corrected"' in (corpus / REPAIR_LOG).read_text(encoding="utf-8")
+    log = corpus / REPAIR_LOG
+    corrected = log.is_file() and '"action": "corrected"' in log.read_text(encoding="utf-8")
     if corrected != args.errata:  # a corpus left by an earlier run with the other choice
         sys.exit(f"{corpus} was imported {'with' if corrected else 'without'} the errata; "
                  f"{'drop' if corrected else 'add'} --errata or use another --out")

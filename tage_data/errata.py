@@ -33,6 +33,7 @@ from .grounding import bio_problems
 from .inventory import find_vocabulary
 from .jsonfile import load_json
 from .model import GroundingLayer, Instruction, Span
+from .names import check_file_name
 from .resources import recipes_dir
 
 ERRATA_FOLDER = "errata"
@@ -75,8 +76,9 @@ class Errata(_Strict):
 
 
 def bundled_errata(corpus: str) -> Path:
-    """The errata file that ships with tagE for ``corpus`` (it may not exist)."""
-    return recipes_dir() / ERRATA_FOLDER / f"{corpus}.json"
+    """The errata file that ships with tagE for ``corpus`` (it may not exist). ``corpus`` is a user's ``--name``:
+    a plain file name or an :class:`InputError`, never a path out of the errata folder."""
+    return recipes_dir() / ERRATA_FOLDER / f"{check_file_name(corpus, 'corpus name')}.json"
 
 
 def load_errata(path: Path | str) -> Errata:
@@ -133,11 +135,12 @@ def apply_erratum(ins: Instruction, erratum: Erratum, source: str) -> Instructio
         if found != c.from_:
             raise mismatch(f"the {c.vocabulary} tag of token {c.token}", c.from_, found)
         tags[c.token] = c.to
-    for vocabulary, tags in layers.items():
-        vocab = find_vocabulary(vocabulary)
-        for p in bio_problems(tags, vocab.class_names if vocab else None):
-            raise InputError(f"the erratum for {ins.id} breaks its {vocabulary} layer: token {p.index}: {p.message}",
-                             file=source, fix="correct the entry's tags")
+    for vocabulary in {c.vocabulary for c in erratum.tags}:  # only the layers it changed: a layer that was
+        vocab = find_vocabulary(vocabulary)                     # already broken is the validator's to report
+        problems = bio_problems(layers[vocabulary], vocab.class_names if vocab else None)
+        if problems:
+            raise InputError(f"the erratum for {ins.id} breaks its {vocabulary} layer: token {problems[0].index}: "
+                             f"{problems[0].message}", file=source, fix="correct the entry's tags")
     corrected = ins.model_copy(update={
         "tasks": tuple(t.model_copy(update={"arguments": tuple(args)}) for t, args in zip(ins.tasks, tasks)),
         "grounding": tuple(GroundingLayer(vocabulary=g.vocabulary, tags=tuple(layers[g.vocabulary]))

@@ -103,3 +103,9 @@ def test_the_bundled_errata_load_and_the_cli_refuses_a_corpus_without_any(releas
     assert errata.entries and all(e.id.startswith("tage-release/train/") for e in errata.entries)
     code, _, err = tage("import", "tage-release", release, "-o", tmp_path / "o", "--name", "mine", "--errata")
     assert code == 2 and "no errata for 'mine'" in err and not (tmp_path / "o").exists()
+
+
+def test_a_corpus_name_that_is_a_path_never_reaches_outside_the_errata_folder(release, tmp_path, tage):
+    code, _, err = tage("import", "tage-release", release, "-o", tmp_path / "o", "--name", "../tage-release",
+                        "--errata")
+    assert code == 2 and "cannot be a file name" in err and not (tmp_path / "o").exists()
