@@ -42,10 +42,12 @@ def test_sets(release: list, huric_all: list) -> dict[str, list]:
 
     seen = {key(i) for i in release}
     household = [i for i in read_instructions(ROOT / "corpora" / "household" / "corpus") if i.split == "test"]
-    huric = [i for i in huric_all if key(i) not in seen and i.tasks]
+    # English only: the release is English, and so is the encoder (HuRIC's 241 Italian commands scored near 0)
+    english = [i for i in huric_all if (i.provenance.extra or {}).get("language") == "en"]
+    huric = [i for i in english if key(i) not in seen and i.tasks]
     print(f"release test {sum(i.split == 'test' for i in release)}; household test {len(household)} "
-          f"({sum(key(i) in seen for i in household)} also in the release); HuRIC converted {len(huric_all)}, "
-          f"{len(huric)} with a task and not in the release")
+          f"({sum(key(i) in seen for i in household)} also in the release); HuRIC converted {len(huric_all)} "
+          f"({len(english)} English), {len(huric)} English with a task and not in the release")
     return {"release test": [i for i in release if i.split == "test"],
             "household test": [i for i in household if key(i) not in seen], "HuRIC not in the release": huric}
 

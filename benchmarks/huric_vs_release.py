@@ -8,6 +8,8 @@ prints precision / recall / F1 of
 * tasks: (task type, task phrase);
 * arguments: (task type, task phrase, argument type, argument phrase), the release scorer's unit;
 * argument phrases alone (span convention, whatever the type);
+* the release scorer's own F1 without and with grounding (tage_data.scoring), the converted commands read as
+  predictions of the release rows: grounding agrees where the type map gives the release's class;
 
 and the conversion time. Nothing here is used by the converter.
 """
@@ -22,6 +24,7 @@ from pathlib import Path
 from tage_data.converters.huric import HuricOptions, iter_huric, HuricReport
 from tage_data.corpus import iter_instructions
 from tage_data.converters.release import import_release
+from tage_data.scoring import score_instructions
 
 SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "corpora"
 VARIANTS = {
@@ -71,6 +74,10 @@ def main() -> None:
         for k, (pred, gold) in totals.items():
             p, r, f = prf(pred, gold)
             print(f"  {k:<17} P {100 * p:5.1f}  R {100 * r:5.1f}  F1 {100 * f:5.1f}")
+        as_predictions = [c.model_copy(update={"id": r.id, "tokens": r.tokens, "text": r.text, "split": r.split})
+                          for c, r in pairs]
+        scores = score_instructions([r for _, r in pairs], as_predictions)
+        print(f"  release scorer    F1 {100 * scores.strict.f1:5.1f}  with grounding {100 * scores.strict_grounded.f1:5.1f}")
 
 
 if __name__ == "__main__":

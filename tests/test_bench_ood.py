@@ -40,3 +40,22 @@ def test_types_the_reference_lacks_drop_out():
     household = _scores({"picking": (9, 10, 10), "cutting": (0, 5, 5)})
     release = _scores({"picking": (0, 0, 50)})
     assert bench_ood.reweighted(household, release) == pytest.approx((0.9, 0.9))
+
+
+def _instruction(id_: str, text: str, language: str | None, tasks: bool = True):
+    from tage_data.model import Instruction, Provenance, Span, Task
+
+    tokens = tuple(text.split())
+    return Instruction(id=id_, text=text, tokens=tokens, split=language or "train",
+                       tasks=(Task(span=Span(start=0, end=0), type="Motion"),) if tasks else (),
+                       provenance=Provenance(corpus="huric", extra={"language": language} if language else {}))
+
+
+def test_the_huric_set_is_the_english_commands_the_release_lacks():
+    release = [_instruction("r/1", "go to the kitchen", None)]
+    huric = [_instruction("h/1", "Go to the kitchen", "en"),  # in the release (case aside)
+             _instruction("h/2", "go to the bedroom", "en"),
+             _instruction("h/3", "vai in cucina", "it"),  # Italian: not what an English model is checked on
+             _instruction("h/4", "look around", "en", tasks=False)]
+    sets = bench_ood.test_sets(release, huric)
+    assert [i.id for i in sets["HuRIC not in the release"]] == ["h/2"]

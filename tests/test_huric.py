@@ -13,8 +13,9 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tage_data.converters.huric import (HuricOptions, HuricReport, _Sentence, find_head, import_huric, iter_huric,
-                                        load_mapping, tage_span)
+from tage_data.converters.huric import (ElementRule, HuricMapping, HuricOptions, HuricReport, _Sentence, find_head,
+                                        import_huric, iter_huric, load_mapping, nested_arguments,
+                                        partitive_span, tage_span, whole_span)
 from tage_data.converters.huric_readme import parse_readme_tables
 from tage_data.converters.huric_xml import FrameElement, HuricFileError, Token, parse_xml, read_hrc
 from tage_data.corpus import read_instructions
@@ -173,10 +174,20 @@ def test_mapping_exceptions_room_and_when_element():
     # "check the X" is a state check; "in the bin" a container, "in the kitchen" a room (Goal + Area)
     rule, task = m.rule_for(plain, frozenset({"check"}))
     assert task == "Checking_state" and m.element_type(rule, "Ground", {"Ground"}, is_room=False) == "Theme"
+    # "in the bin" is both the Goal and a Containing_object (66 of the release's 68 Placing containers)
     placing, _ = m.rule_for(Frame("Placing", (1,), (), 0))
-    assert m.element_type(placing, "Goal", {"Goal"}, is_room=False, inside=True) == "Containing_object"
+    assert m.element_type(placing, "Goal", {"Goal"}, is_room=False, inside=True) == "Goal"
+    assert m.also_types(placing, "Goal", is_room=False, inside=True) == ("Containing_object",)
+    assert m.also_types(placing, "Goal", is_room=False, inside=False) == ()
     assert m.element_type(placing, "Goal", {"Goal"}, is_room=True, inside=True) == "Goal"
     assert m.also_types(None, "Goal", is_room=True) == ("Area",) and m.also_types(placing, "Goal", True) == ()
+    # a mapping of one's own may still replace the type instead ('inside')
+    own = HuricMapping({}, {"Goal": ElementRule.parse({"type": "Goal", "inside": "Containing_object"}, "test")}, {})
+    assert own.element_type(None, "Goal", {"Goal"}, is_room=False, inside=True) == "Containing_object"
+    assert own.also_types(None, "Goal", is_room=False, inside=True) == ()
+    # "get X" is Bringing in tagE (21 of the release's 24 "get" tasks)
+    taking = Frame("Taking", (1,), (), 0)
+    assert m.rule_for(taking, frozenset({"get"}))[1] == "Bringing" and m.rule_for(taking)[1] == "Picking"
 
 
 def test_unmapped_frames_dropped_or_kept():
@@ -504,3 +515,94 @@ def test_token_ids_must_be_ascii_whole_numbers(tmp_path, digit):
         read_hrc(tmp_path / "x.hrc")
     assert "ASCII digits" in e.value.message and e.value.line == text.splitlines().index(
         next(ln for ln in text.splitlines() if f'id="{digit}"' in ln)) + 1
+
+
+# --------------------------------------------------------------------------------------------- tagE's readings inside an element
+
+def write_hrc(folder: Path, ex_id: int, words: str, frames: list[tuple[str, list[int], list[tuple[str, list[int], int]]]]):
+    """One command: ``words`` as "word/POS ..."; each frame (name, lexical-unit ids, [(element, ids, head id)])."""
+    tokens = [w.rsplit("/", 1) for w in words.split()]
+    toks = "\n".join(f'<token id="{i}" lemma="{w}" pos="{p}" surface="{w}"/>' for i, (w, p) in enumerate(tokens, 1))
+    frs = "\n".join(
+        f'<frame name="{name}"><lexicalUnit>{"".join(f"<token id={chr(34)}{t}{chr(34)}/>" for t in lu)}</lexicalUnit>'
+        "<frameElements>" + "".join(
+            f'<frameElement type="{el}" semanticHead="{h}">{"".join(f"<token id={chr(34)}{t}{chr(34)}/>" for t in ids)}'
+            "</frameElement>" for el, ids, h in elements) + "</frameElements></frame>"
+        for name, lu, elements in frames)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / f"{ex_id}.hrc").write_text(
+        f'<?xml version="1.0" encoding="UTF-8"?>\n<huricExample id="{ex_id}"><commands><command>'
+        f'<sentence>{" ".join(w for w, _ in tokens)}</sentence><tokens>{toks}</tokens>'
+        f'<semantics><frames>{frs}</frames></semantics></command></commands></huricExample>')
+
+
+def test_expletive_there_containers_and_get_follow_the_release(tmp_path):
+    folder = tmp_path / "en" / "R"
+    write_hrc(folder, 1, "there/EX is/VBZ a/DT cup/NN on/IN the/DT table/NN",
+              [("Being_located", [1, 2], [("Theme", [3, 4], 4), ("Location", [5, 6, 7], 7)])])
+    write_hrc(folder, 2, "put/VB the/DT can/NN in/IN the/DT bin/NN",
+              [("Placing", [1], [("Theme", [2, 3], 3), ("Goal", [4, 5, 6], 6)])])
+    write_hrc(folder, 3, "get/VB the/DT cup/NN", [("Taking", [1], [("Theme", [2, 3], 3)])])
+    got, _ = convert(tmp_path, vocabulary=None)
+    assert describe(got["huric/en/R/1"]) == [("Being_located", "is", [("Theme", "cup", []), ("Source", "table", [])])]
+    assert describe(got["huric/en/R/2"]) == [
+        ("Placing", "put", [("Theme", "can", []), ("Goal", "bin", []), ("Containing_object", "bin", [])])]
+    assert describe(got["huric/en/R/3"]) == [("Bringing", "get", [("Theme", "cup", [])])]
+    # the original frame keeps HuRIC's lexical unit
+    assert got["huric/en/R/1"].provenance.extra["frames"][0]["lexical_unit"] == [0, 1]
+
+
+def test_phrases_inside_an_element_become_the_arguments_tage_gives_them(tmp_path):
+    folder = tmp_path / "en" / "R"
+    write_hrc(folder, 1, "bring/VB the/DT mug/NN to/TO the/DT couch/NN in/IN the/DT living/NN room/NN",
+              [("Bringing", [1], [("Theme", [2, 3], 3), ("Goal", [4, 5, 6, 7, 8, 9, 10], 6)])])
+    write_hrc(folder, 2, "take/VB the/DT bottle/NN of/IN milk/NN that/WDT is/VBZ on/IN the/DT table/NN in/IN the/DT kitchen/NN",
+              [("Taking", [1], [("Theme", list(range(2, 14)), 3)])])
+    write_hrc(folder, 3, "move/VB to/TO the/DT lamp/NN on/IN the/DT right/JJ side/NN of/IN the/DT bed/NN",
+              [("Motion", [1], [("Goal", list(range(2, 12)), 4)])])
+    write_hrc(folder, 4, "follow/VB the/DT guy/NN in/IN front/NN of/IN you/PRP with/IN the/DT red/JJ hat/NN "
+                         "and/CC the/DT blue/JJ shoes/NNS",
+              [("Cotheme", [1], [("Cotheme", list(range(2, 16)), 3)])])
+    got, report = convert(tmp_path, vocabulary=None)
+    assert describe(got["huric/en/R/1"]) == [("Bringing", "bring", [
+        ("Theme", "mug", []), ("Goal", "couch", []), ("coGoal", "living room", []), ("Area", "living room", [])])]
+    # a Theme's phrase runs on through "of"; its first place is the Source, the second a coSource
+    assert describe(got["huric/en/R/2"]) == [("Picking", "take", [
+        ("Theme", "bottle of milk", []), ("Source", "table", []), ("coSource", "kitchen", []), ("Area", "kitchen", [])])]
+    # "the right side of" is about the bed
+    assert describe(got["huric/en/R/3"]) == [("Motion", "move", [("Goal", "lamp", []), ("coGoal", "bed", [])])]
+    # a Cotheme keeps its description; each conjunct after "with" is a Category
+    assert describe(got["huric/en/R/4"]) == [("Following", "follow", [
+        ("Cotheme", "guy in front of you", []), ("Category", "red hat", [("isColour", "red")]),
+        ("Category", "blue shoes", [("isColour", "blue")])])]
+    assert report.nested == Counter({"Area": 2, "coGoal": 2, "Category": 2, "Source": 1, "coSource": 1})
+    # --spans huric keeps HuRIC's constituents, one argument each
+    whole, _ = convert(tmp_path, vocabulary=None, spans="huric")
+    assert [a.type for a in whole["huric/en/R/1"].tasks[0].arguments] == ["Theme", "Goal"]
+
+
+def test_a_mapping_without_nested_rules_reads_one_argument_per_element(tmp_path):
+    folder = tmp_path / "en" / "R"
+    write_hrc(folder, 1, "bring/VB the/DT mug/NN to/TO the/DT couch/NN in/IN the/DT kitchen/NN",
+              [("Bringing", [1], [("Theme", [2, 3], 3), ("Goal", [4, 5, 6, 7, 8, 9], 6)])])
+    data = json.loads((ROOT / "schemas/mappings/huric.json").read_text())
+    del data["nested"]
+    (tmp_path / "m.json").write_text(json.dumps(data))
+    got, _ = convert(tmp_path / "en", vocabulary=None, mapping=tmp_path / "m.json")
+    assert describe(got["huric/en/R/1"]) == [("Bringing", "bring", [("Theme", "mug", []), ("Goal", "couch", [])])]
+
+
+@settings(max_examples=300, deadline=None)
+@given(elements(), st.sampled_from(["Theme", "Goal", "Cotheme"]))
+def test_arguments_read_inside_an_element_lie_in_it_after_its_head(case, arg_type):
+    lang, tokens, fe = case
+    mapping = load_mapping()
+    sent = _Sentence(tokens, mapping.language(lang), {t.id: i for i, t in enumerate(tokens)})
+    head = find_head(sent, fe, Counter())
+    span = tage_span(sent, fe, head, [])
+    inside = {i - 1 for i in fe.token_ids}
+    for a in nested_arguments(sent, fe, arg_type, span, head, mapping.nested, []):
+        assert set(range(a.span.start, a.span.end + 1)) <= inside and a.span.start > span.end
+        assert a.span.start <= a.head <= a.span.end
+    for grown in (partitive_span(sent, fe, span), whole_span(sent, fe, span)):
+        assert grown.start == span.start and grown.end >= span.end and grown.end in inside

@@ -49,13 +49,15 @@ class ElementRule:
     ``if_present[X]`` when the frame also has an element named X. ``None`` everywhere: no tagE slot.
     ``room_also`` is a second argument on the same span when the head is a room: tagE annotates "go to the
     kitchen" with both a Goal and an Area on "kitchen". ``inside`` is the type when the element starts with
-    a containment preposition and its head is no room ("put the can *in the bin*": Containing_object)."""
+    a containment preposition and its head is no room; ``inside_also`` is a second argument there instead
+    (tagE gives "put the can *in the bin*" a Goal and a Containing_object on "bin")."""
 
     type: str | None
     room: str | None = None
     if_present: tuple[tuple[str, str], ...] = ()
     room_also: str | None = None
     inside: str | None = None
+    inside_also: str | None = None
 
     @classmethod
     def parse(cls, value: Any, where: str) -> "ElementRule":
@@ -63,7 +65,7 @@ class ElementRule:
             return cls(value)
         if isinstance(value, dict) and "type" in value:
             return cls(value["type"], value.get("room"), tuple((value.get("if_present") or {}).items()),
-                       value.get("room_also"), value.get("inside"))
+                       value.get("room_also"), value.get("inside"), value.get("inside_also"))
         raise InputError(f"{where}: an element rule is null, a type name, or {{'type': ..., 'room': ..., "
                          f"'if_present': {{...}}}}, not {value!r}")
 
@@ -75,6 +77,24 @@ class FrameRule:
     when_element: tuple[tuple[str, "FrameRule"], ...] = ()
     approximate: bool = False
     when_lemma: tuple[tuple[str, "FrameRule"], ...] = ()
+
+
+@dataclass(frozen=True)
+class NestedRules:
+    """Arguments tagE reads inside one HuRIC element, after its head ("the mug *in the kitchen*").
+
+    ``roles[T]`` lists the types of the first, second, ... prepositional phrase after an argument of type T
+    (a Theme's are its Source, then a coSource); a phrase whose head is a room is also ``room``; a phrase
+    after one of the language's ``attribute_prepositions`` ("the guy *with* the red hoodie") gives an argument
+    of type ``attribute`` for each of its conjuncts. The phrase of a type in ``partitive`` runs on through "of" ("a bottle
+    *of wine*"), and that of a type in ``whole`` to the end of its element ("follow the person *in front of
+    you*"), short of an attribute preposition. Empty: none of this (the converter before these rules)."""
+
+    roles: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    room: str | None = None
+    attribute: str | None = None
+    partitive: frozenset[str] = frozenset()
+    whole: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -91,6 +111,10 @@ class LanguageRules:
     preposition: frozenset[str]
     pronoun_pos: frozenset[str]
     head_final: bool
+    expletive: frozenset[str] = frozenset()  # POS of "there" in "there is": not part of the task phrase
+    conjunction: frozenset[str] = frozenset()
+    attribute_prepositions: frozenset[str] = frozenset()
+    partitive: frozenset[str] = frozenset()  # "of" in "a bottle of wine": an object's phrase runs on through it
 
 
 @dataclass(frozen=True)
@@ -99,6 +123,7 @@ class HuricMapping:
     elements: dict[str, ElementRule]
     languages: dict[str, LanguageRules]
     path: Path | None = None
+    nested: NestedRules = NestedRules()
 
     def rule_for(self, frame: Frame, lemmas: frozenset[str] = frozenset()) -> tuple[FrameRule | None, str | None]:
         """The frame's rule and the tagE task type, or (None, None). A ``when_element`` variant applies when
@@ -117,10 +142,16 @@ class HuricMapping:
     def _element_rule(self, frame_rule: FrameRule | None, element: str) -> ElementRule | None:
         return (frame_rule.elements.get(element) if frame_rule else None) or self.elements.get(element)
 
-    def also_types(self, frame_rule: FrameRule | None, element: str, is_room: bool) -> tuple[str, ...]:
-        """Extra argument types on the same span (``room_also`` when the head is a room)."""
+    def also_types(self, frame_rule: FrameRule | None, element: str, is_room: bool,
+                   inside: bool = False) -> tuple[str, ...]:
+        """Extra argument types on the same span: ``room_also`` when the head is a room, ``inside_also`` when
+        the element starts with a containment preposition and its head is no room."""
         rule = self._element_rule(frame_rule, element)
-        return (rule.room_also,) if rule is not None and is_room and rule.room_also else ()
+        if rule is None:
+            return ()
+        if is_room:
+            return (rule.room_also,) if rule.room_also else ()
+        return (rule.inside_also,) if inside and rule.inside_also else ()
 
     def element_type(self, frame_rule: FrameRule | None, element: str, frame_elements: set[str],
                      is_room: bool, inside: bool = False) -> str | None:
@@ -169,11 +200,19 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
                 determiner=frozenset(pos["determiner"]), preposition=frozenset(pos["preposition"]),
                 articles=frozenset(w.lower() for w in data.get("articles", {}).get(lang, ())),
                 containment=frozenset(w.lower() for w in data.get("containment", {}).get(lang, ())),
-                pronoun_pos=frozenset(pos["pronoun"]), head_final=bool(pos["head_final"]))
+                pronoun_pos=frozenset(pos["pronoun"]), head_final=bool(pos["head_final"]),
+                expletive=frozenset(pos.get("expletive", ())), conjunction=frozenset(pos.get("conjunction", ())),
+                attribute_prepositions=frozenset(
+                    w.lower() for w in data.get("attribute_prepositions", {}).get(lang, ())),
+                partitive=frozenset(w.lower() for w in data.get("partitive", {}).get(lang, ())))
+        spec = data.get("nested") or {}
+        nested = NestedRules(roles={k: tuple(v) for k, v in (spec.get("roles") or {}).items()},
+                             room=spec.get("room"), attribute=spec.get("attribute"),
+                             partitive=frozenset(spec.get("partitive") or ()), whole=frozenset(spec.get("whole") or ()))
     except (KeyError, TypeError, AttributeError) as e:
         raise InputError(f"not a HuRIC mapping file (missing or malformed {e})", file=str(path),
                          fix="see schemas/mappings/huric.json for the layout") from None
-    return HuricMapping(frames, elements, languages, path)
+    return HuricMapping(frames, elements, languages, path, nested)
 
 
 @dataclass(frozen=True)
@@ -265,6 +304,7 @@ class HuricReport:
     pronouns: Counter = field(default_factory=Counter)  # resolved by grounding / by position / unresolved
     grounding: Counter = field(default_factory=Counter)  # tagged, and why not
     unmapped_types: Counter = field(default_factory=Counter)  # entity type -> n (grounded token, no class)
+    nested: Counter = field(default_factory=Counter)  # argument type -> n read inside another's element
     status: Counter = field(default_factory=Counter)
     comparison: "ReadmeComparison | None" = None
 
@@ -279,6 +319,7 @@ class HuricReport:
             "elements_mapped": keyed(self.elements_mapped), "elements_unmapped": keyed(self.elements_unmapped),
             "anomalies": keyed(self.anomalies), "pronouns": keyed(self.pronouns),
             "grounding": keyed(self.grounding), "unmapped_entity_types": keyed(self.unmapped_types),
+            "nested_arguments": keyed(self.nested),
             "readme_comparison": self.comparison.as_dict() if self.comparison else None,
         }
 
@@ -357,7 +398,11 @@ def tage_span(sent: _Sentence, fe: FrameElement, head: int, multiword: list[tupl
 
     tagE drops articles but keeps other determiners: "the mug" -> "mug", but "my phone", "that person",
     "some bread" stay whole (as in the release)."""
-    idx = set(_element_indices(sent, fe))
+    return _noun_phrase(sent, set(_element_indices(sent, fe)), head, multiword)
+
+
+def _noun_phrase(sent: _Sentence, idx: set[int], head: int, multiword: list[tuple[str, ...]]) -> Span:
+    """`tage_span` within the token indices ``idx`` (an element, or one phrase of it)."""
     if not sent.is_noun(head):
         return Span(start=head, end=head)
     mods = sent.rules.nominal_modifier
@@ -382,18 +427,110 @@ def tage_span(sent: _Sentence, fe: FrameElement, head: int, multiword: list[tupl
     return Span(start=start, end=end)
 
 
+def attribute_modifiers(sent: _Sentence, span: Span, head: int) -> list[Modifier]:
+    """An attribute word inside the argument other than its head ("the *red* cup": isColour)."""
+    return [Modifier(span=Span(start=i, end=i), type=sent.rules.attribute_words[sent.word(i)])
+            for i in range(span.start, span.end + 1) if i != head and sent.word(i) in sent.rules.attribute_words]
+
+
 def spatial_modifiers(sent: _Sentence, fe: FrameElement, span: Span, head: int) -> tuple[Modifier, ...]:
     """Modifiers, only where clear: a spatial word before the argument inside the element ("the *left* of",
     "in *front* of") when it is in the language's list and a preposition follows it; and an attribute word
     inside the argument other than its head ("the *red* cup": isColour), as the tagE release marks them."""
-    out = [Modifier(span=Span(start=i, end=i), type=sent.rules.attribute_words[sent.word(i)])
-           for i in range(span.start, span.end + 1) if i != head and sent.word(i) in sent.rules.attribute_words]
+    out = attribute_modifiers(sent, span, head)
     for i in _element_indices(sent, fe):
         if i >= span.start:
             break
         if sent.is_spatial(i):
             out.append(Modifier(span=Span(start=i, end=i), type=sent.rules.spatial_words[sent.word(i)]))
     return tuple(out)
+
+
+def _phrase_after(sent: _Sentence, idx: set[int], p: int) -> list[int]:
+    """The tokens after the preposition at ``p`` up to the next preposition or the element's end."""
+    out = []
+    i = p + 1
+    while i in idx and sent.pos(i) not in sent.rules.preposition:
+        out.append(i)
+        i += 1
+    return out
+
+
+def _phrase_head(sent: _Sentence, tokens: list[int]) -> int | None:
+    """The head noun of the first noun run among ``tokens`` (its last noun in English), or None."""
+    run: list[int] = []
+    for i in tokens:
+        if sent.is_noun(i):
+            run.append(i)
+        elif run:
+            break
+    if not run:
+        return None
+    return run[-1] if sent.rules.head_final else run[0]
+
+
+def _conjuncts(sent: _Sentence, tokens: list[int]) -> list[list[int]]:
+    parts: list[list[int]] = [[]]
+    for i in tokens:
+        if sent.pos(i) in sent.rules.conjunction:
+            parts.append([])
+        else:
+            parts[-1].append(i)
+    return [p for p in parts if p]
+
+
+def partitive_span(sent: _Sentence, fe: FrameElement, span: Span) -> Span:
+    """An object's phrase runs on through "of" inside its element: "a bottle *of wine*" (the release never ends
+    a Theme just before "of")."""
+    idx = set(_element_indices(sent, fe))
+    end = span.end
+    while end + 1 in idx and sent.word(end + 1) in sent.rules.partitive:
+        head = _phrase_head(sent, _phrase_after(sent, idx, end + 1))
+        if head is None:
+            break
+        end = head
+    return Span(start=span.start, end=end)
+
+
+def whole_span(sent: _Sentence, fe: FrameElement, span: Span) -> Span:
+    """The phrase runs on to the end of its element, short of an attribute preposition ("with")."""
+    idx = set(_element_indices(sent, fe))
+    end = span.end
+    while end + 1 in idx and sent.word(end + 1) not in sent.rules.attribute_prepositions:
+        end += 1
+    return Span(start=span.start, end=end)
+
+
+def nested_arguments(sent: _Sentence, fe: FrameElement, arg_type: str, span: Span, head: int,
+                     rules: NestedRules, multiword: list[tuple[str, ...]]) -> list["_Arg"]:
+    """The arguments tagE reads inside one element besides its head's (see `NestedRules`): "to the couch *in the
+    living room*" adds a coGoal and an Area on "living room"; "the guy *with the blue jacket*" a Category."""
+    if arg_type not in rules.roles:
+        return []
+    idx = set(_element_indices(sent, fe))
+    roles = list(rules.roles[arg_type])
+    out: list[_Arg] = []
+
+    def add(kind: str | None, tokens: list[int]) -> None:
+        h = _phrase_head(sent, tokens)
+        if kind is None or h is None:
+            return
+        np = _noun_phrase(sent, set(tokens), h, multiword)
+        out.append(_Arg(fe, kind, np, h, tuple(attribute_modifiers(sent, np, h))))
+
+    for p in sorted(i for i in idx if i > span.end and sent.pos(i) in sent.rules.preposition):
+        tokens = _phrase_after(sent, idx, p)
+        h = _phrase_head(sent, tokens)
+        if h is None or sent.is_spatial(h):  # "on the *right side* of the bed" is about the bed
+            continue
+        if sent.word(p) in sent.rules.attribute_prepositions:
+            for part in _conjuncts(sent, tokens):
+                add(rules.attribute, part)
+            continue
+        add(roles.pop(0) if roles else None, tokens)
+        if sent.is_room(h):
+            add(rules.room, tokens)
+    return out
 
 
 # ----------------------------------------------------------------------------------------------- conversion
@@ -488,6 +625,8 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
         lu = sorted(index_of[t] for t in frame.lexical_unit)
         frame_rule, task_type = mapping.rule_for(frame, frozenset(sent.lemma(i) for i in lu))
         frame_record = {"frame": frame.name, "lexical_unit": [lu[0], lu[-1]], "elements": []}
+        while len(lu) > 1 and sent.pos(lu[0]) in rules.expletive:  # "there is": tagE's task phrase is "is"
+            lu = lu[1:]
         frames_out.append(frame_record)
         keep = task_type is not None or options.keep_unmapped
         if task_type is None:
@@ -519,14 +658,22 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
                 report.elements_mapped[(fe.name, arg_type)] += 1
             if options.spans == "tage":
                 span = tage_span(sent, fe, head, multiword)
+                if arg_type in mapping.nested.partitive:
+                    span = partitive_span(sent, fe, span)
+                if arg_type in mapping.nested.whole:
+                    span = whole_span(sent, fe, span)
                 mods = spatial_modifiers(sent, fe, span, head)
             else:
                 span, mods = Span(start=idx[0], end=idx[-1]), ()
             args.append(_Arg(fe, arg_type, span, head, mods))
-            for extra_type in mapping.also_types(frame_rule, fe.name, sent.is_room(head)):
+            for extra_type in mapping.also_types(frame_rule, fe.name, sent.is_room(head), inside):
                 if extra_type != arg_type:
                     args.append(_Arg(fe, extra_type, span, head, mods))
                     report.elements_mapped[(fe.name, extra_type)] += 1
+            if options.spans == "tage":
+                for extra in nested_arguments(sent, fe, arg_type, span, head, mapping.nested, multiword):
+                    args.append(extra)
+                    report.nested[extra.type] += 1
         if keep:
             frame_record["task"] = len(per_task)
             per_task.append((Task(span=Span(start=lu[0], end=lu[-1]), type=task_type), args))

@@ -56,6 +56,9 @@ def import_huric(
         verb = "kept under HuRIC names" if keep_unmapped else "dropped"
         msg.info(f"{sum(r.elements_unmapped.values())} frame elements {verb}: "
                  + ", ".join(f"{k} {v}" for k, v in r.elements_unmapped.most_common()))
+    if r.nested:
+        msg.info(f"{sum(r.nested.values())} arguments read inside another's element: "
+                 + ", ".join(f"{k} {v}" for k, v in r.nested.most_common()))
     if r.pronouns:
         msg.info("pronouns: " + ", ".join(f"{v} {k}" for k, v in r.pronouns.items()))
     if r.grounding:
