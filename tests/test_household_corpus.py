@@ -29,8 +29,10 @@ SPLITS = ("train", "dev", "test")
 # Anaphoric pronouns: never annotated themselves, the argument points at the antecedent instead.
 ANAPHORA = {"it", "them", "they", "its", "their"}
 # Words an argument span must not start with (spans are noun phrases without determiners).
-DETERMINERS = {"the", "a", "an", "this", "that", "these", "those", "my", "your", "his", "her", "our", "their",
-               "some", "all", "both", "each", "every", "any"}
+# Left out of an argument span; a possessive or "some" stays in it, as in the release (inside 70:1 for "my",
+# 52:2 for "your", 6:1 for "some" over its three splits)
+DETERMINERS = {"the", "a", "an", "this", "that", "these", "those", "all", "both", "each", "every", "any"}
+KEPT_DETERMINERS = {"my", "your", "his", "her", "our", "their", "some"}
 ATTRIBUTE_MODIFIERS = {"isColour", "isSize", "isShape", "isMaterial", "isCount", "isMultiple"}
 SPATIAL_MODIFIERS = {"Relation", "PoseModifier"}
 NOT_OBJECTS = {"Manner", "Degree", "Operational_state", "Desired_state", "Agent"}
@@ -184,11 +186,24 @@ def test_two_types_on_one_span_within_a_task(corpus):
 # --- annotation conventions -----------------------------------------------------------------------------
 
 def test_argument_spans_carry_no_determiner(corpus):
+    kept = 0
     for ins in corpus:
         for t in ins.tasks:
             for a in t.arguments:
                 first = ins.tokens[a.span.start].lower()
                 assert first not in DETERMINERS, f"{ins.id}: {a.type} {ins.phrase(a.span)!r} starts with {first!r}"
+                before = ins.tokens[a.span.start - 1].lower() if a.span.start else ""
+                assert before not in KEPT_DETERMINERS, f"{ins.id}: {a.type} {ins.phrase(a.span)!r} leaves out {before!r}"
+                kept += first in KEPT_DETERMINERS
+    assert kept >= 15  # "my desk", "your charging station", "some water", ...
+
+
+def test_task_spans_are_the_verb_alone_where_the_release_has_it_so(corpus):
+    """"take out", "look for", "make sure", "take a look": the release annotates the verb alone (6, 16, 2 and 1
+    times, never the longer phrase); "pick up" keeps its particle (220 times)."""
+    spans = Counter(ins.phrase(t.span).lower() for ins in corpus for t in ins.tasks)
+    assert not {"take out", "look for", "make sure", "take a look"} & set(spans)
+    assert spans["pick up"] >= 5
 
 
 def test_modifier_positions(corpus):
@@ -357,3 +372,11 @@ def test_no_sentence_of_alfred_or_huric(corpus):
     assert len(public) > 100_000
     clashes = [ins.text for ins in corpus if _strip(ins.text) in public]
     assert not clashes, clashes
+
+
+def test_a_vocative_robot_is_not_an_agent(corpus):
+    """The release never makes "robot" an Agent (0 of its 60); "you" of "can you" is one (201 of 218)."""
+    phrases = Counter(ins.phrase(a.span).lower() for ins in corpus for t in ins.tasks for a in t.arguments
+                      if a.type == "Agent")
+    assert "robot" not in phrases and phrases["you"] >= 10
+    assert any(tok.lower() == "robot" for ins in corpus for tok in ins.tokens)  # the vocative still occurs
