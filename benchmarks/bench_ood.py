@@ -7,8 +7,10 @@ Scores each model (strict F1 of the paper, without and with grounding; tage_data
 * the release's test split (the reference);
 * the household corpus's test split (corpora/household/corpus: written for this project, new wording, the
   release's inventories);
-* the HuRIC 2.1 English commands converted by ``tage import huric`` (default options) whose lower-cased
-  tokens match no instruction of any release split: the commands the release did not take.
+* the HuRIC 2.1 English commands converted by ``tage import huric --resolve-pronouns`` whose lower-cased
+  tokens match no instruction of any release split: the commands the release did not take. Pronouns are
+  resolved because tagE resolves them (an "it" points at its antecedent's span), and the Italian commands
+  are left out because the release and its encoder are English.
 
 and prints each gap to the release test; also household test re-weighted to the release test's mix of task
 types (``reweighted``): the household corpus covers the rare types about evenly, the release mostly four. The
@@ -113,7 +115,7 @@ def main() -> None:
             corpus = Path(tmp) / "release"
             import_release(SHARED / "tage-release", corpus)
         release = read_instructions(corpus)
-    huric_all = list(iter_huric(SHARED / "huric", HuricOptions(), HuricReport()))  # converted once, used twice
+    huric_all = list(iter_huric(SHARED / "huric", HuricOptions(resolve_pronouns=True), HuricReport()))  # used twice
     sets = test_sets(release, huric_all)
     ceiling = converter_ceiling(release, huric_all)
     mixed = "household test, release's type mix"

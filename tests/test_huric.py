@@ -540,13 +540,13 @@ def test_expletive_there_containers_and_get_follow_the_release(tmp_path):
     folder = tmp_path / "en" / "R"
     write_hrc(folder, 1, "there/EX is/VBZ a/DT cup/NN on/IN the/DT table/NN",
               [("Being_located", [1, 2], [("Theme", [3, 4], 4), ("Location", [5, 6, 7], 7)])])
-    write_hrc(folder, 2, "put/VB the/DT can/NN in/IN the/DT bin/NN",
+    write_hrc(folder, 2, "put/VB the/DT spoon/NN in/IN the/DT drawer/NN",
               [("Placing", [1], [("Theme", [2, 3], 3), ("Goal", [4, 5, 6], 6)])])
     write_hrc(folder, 3, "get/VB the/DT cup/NN", [("Taking", [1], [("Theme", [2, 3], 3)])])
     got, _ = convert(tmp_path, vocabulary=None)
     assert describe(got["huric/en/R/1"]) == [("Being_located", "is", [("Theme", "cup", []), ("Source", "table", [])])]
     assert describe(got["huric/en/R/2"]) == [
-        ("Placing", "put", [("Theme", "can", []), ("Goal", "bin", []), ("Containing_object", "bin", [])])]
+        ("Placing", "put", [("Theme", "spoon", []), ("Goal", "drawer", []), ("Containing_object", "drawer", [])])]
     assert describe(got["huric/en/R/3"]) == [("Bringing", "get", [("Theme", "cup", [])])]
     # the original frame keeps HuRIC's lexical unit
     assert got["huric/en/R/1"].provenance.extra["frames"][0]["lexical_unit"] == [0, 1]
@@ -554,27 +554,27 @@ def test_expletive_there_containers_and_get_follow_the_release(tmp_path):
 
 def test_phrases_inside_an_element_become_the_arguments_tage_gives_them(tmp_path):
     folder = tmp_path / "en" / "R"
-    write_hrc(folder, 1, "bring/VB the/DT mug/NN to/TO the/DT couch/NN in/IN the/DT living/NN room/NN",
+    write_hrc(folder, 1, "carry/VB the/DT plate/NN to/TO the/DT bench/NN in/IN the/DT living/NN room/NN",
               [("Bringing", [1], [("Theme", [2, 3], 3), ("Goal", [4, 5, 6, 7, 8, 9, 10], 6)])])
     write_hrc(folder, 2, "take/VB the/DT bottle/NN of/IN milk/NN that/WDT is/VBZ on/IN the/DT table/NN in/IN the/DT kitchen/NN",
               [("Taking", [1], [("Theme", list(range(2, 14)), 3)])])
-    write_hrc(folder, 3, "move/VB to/TO the/DT lamp/NN on/IN the/DT right/JJ side/NN of/IN the/DT bed/NN",
+    write_hrc(folder, 3, "walk/VB to/TO the/DT chair/NN on/IN the/DT left/JJ side/NN of/IN the/DT sofa/NN",
               [("Motion", [1], [("Goal", list(range(2, 12)), 4)])])
-    write_hrc(folder, 4, "follow/VB the/DT guy/NN in/IN front/NN of/IN you/PRP with/IN the/DT red/JJ hat/NN "
-                         "and/CC the/DT blue/JJ shoes/NNS",
+    write_hrc(folder, 4, "follow/VB the/DT woman/NN in/IN front/NN of/IN you/PRP with/IN the/DT green/JJ scarf/NN "
+                         "and/CC the/DT grey/JJ boots/NNS",
               [("Cotheme", [1], [("Cotheme", list(range(2, 16)), 3)])])
     got, report = convert(tmp_path, vocabulary=None)
-    assert describe(got["huric/en/R/1"]) == [("Bringing", "bring", [
-        ("Theme", "mug", []), ("Goal", "couch", []), ("coGoal", "living room", []), ("Area", "living room", [])])]
+    assert describe(got["huric/en/R/1"]) == [("Bringing", "carry", [
+        ("Theme", "plate", []), ("Goal", "bench", []), ("coGoal", "living room", []), ("Area", "living room", [])])]
     # a Theme's phrase runs on through "of"; its first place is the Source, the second a coSource
     assert describe(got["huric/en/R/2"]) == [("Picking", "take", [
         ("Theme", "bottle of milk", []), ("Source", "table", []), ("coSource", "kitchen", []), ("Area", "kitchen", [])])]
-    # "the right side of" is about the bed
-    assert describe(got["huric/en/R/3"]) == [("Motion", "move", [("Goal", "lamp", []), ("coGoal", "bed", [])])]
+    # "the left side of" is about the sofa
+    assert describe(got["huric/en/R/3"]) == [("Motion", "walk", [("Goal", "chair", []), ("coGoal", "sofa", [])])]
     # a Cotheme keeps its description; each conjunct after "with" is a Category
     assert describe(got["huric/en/R/4"]) == [("Following", "follow", [
-        ("Cotheme", "guy in front of you", []), ("Category", "red hat", [("isColour", "red")]),
-        ("Category", "blue shoes", [("isColour", "blue")])])]
+        ("Cotheme", "woman in front of you", []), ("Category", "green scarf", [("isColour", "green")]),
+        ("Category", "grey boots", [("isColour", "grey")])])]
     assert report.nested == Counter({"Area": 2, "coGoal": 2, "Category": 2, "Source": 1, "coSource": 1})
     # --spans huric keeps HuRIC's constituents, one argument each
     whole, _ = convert(tmp_path, vocabulary=None, spans="huric")
@@ -583,13 +583,13 @@ def test_phrases_inside_an_element_become_the_arguments_tage_gives_them(tmp_path
 
 def test_a_mapping_without_nested_rules_reads_one_argument_per_element(tmp_path):
     folder = tmp_path / "en" / "R"
-    write_hrc(folder, 1, "bring/VB the/DT mug/NN to/TO the/DT couch/NN in/IN the/DT kitchen/NN",
+    write_hrc(folder, 1, "carry/VB the/DT plate/NN to/TO the/DT bench/NN in/IN the/DT kitchen/NN",
               [("Bringing", [1], [("Theme", [2, 3], 3), ("Goal", [4, 5, 6, 7, 8, 9], 6)])])
     data = json.loads((ROOT / "schemas/mappings/huric.json").read_text())
     del data["nested"]
     (tmp_path / "m.json").write_text(json.dumps(data))
     got, _ = convert(tmp_path / "en", vocabulary=None, mapping=tmp_path / "m.json")
-    assert describe(got["huric/en/R/1"]) == [("Bringing", "bring", [("Theme", "mug", []), ("Goal", "couch", [])])]
+    assert describe(got["huric/en/R/1"]) == [("Bringing", "carry", [("Theme", "plate", []), ("Goal", "bench", [])])]
 
 
 @settings(max_examples=300, deadline=None)
@@ -606,3 +606,21 @@ def test_arguments_read_inside_an_element_lie_in_it_after_its_head(case, arg_typ
         assert a.span.start <= a.head <= a.span.end
     for grown in (partitive_span(sent, fe, span), whole_span(sent, fe, span)):
         assert grown.start == span.start and grown.end >= span.end and grown.end in inside
+
+
+def test_a_relative_clause_is_no_task_its_place_goes_to_the_antecedent(tmp_path):
+    folder = tmp_path / "en" / "R"
+    # HuRIC: Change_operational_state over "the radio", and a Being_located frame on "is" for "that is on the shelf"
+    write_hrc(folder, 1, "switch/VB on/RP the/DT radio/NN that/WDT is/VBZ on/IN the/DT kitchen/NN shelf/NN",
+              [("Change_operational_state", [1], [("Operational_state", [2], 2), ("Device", [3, 4], 4)]),
+               ("Being_located", [6], [("Theme", [5], 5), ("Location", [7, 8, 9, 10], 10)])])
+    # no antecedent argument before the pronoun: the clause stays a task
+    write_hrc(folder, 2, "that/WDT is/VBZ on/IN the/DT shelf/NN",
+              [("Being_located", [2], [("Theme", [1], 1), ("Location", [3, 4, 5], 5)])])
+    got, report = convert(tmp_path, vocabulary=None)
+    assert describe(got["huric/en/R/1"]) == [("Changing_operational_state", "switch", [
+        ("Operational_state", "on", []), ("Device", "radio", []), ("Source", "kitchen shelf", [])])]
+    assert got["huric/en/R/1"].provenance.extra["frames"][1]["task"] == 0  # folded into the first task
+    assert [t.type for t in got["huric/en/R/2"].tasks] == ["Being_located"]
+    assert report.relative == Counter({"folded into their antecedent's task": 1,
+                                       "kept as a task (no antecedent argument)": 1})

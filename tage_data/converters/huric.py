@@ -85,16 +85,19 @@ class NestedRules:
 
     ``roles[T]`` lists the types of the first, second, ... prepositional phrase after an argument of type T
     (a Theme's are its Source, then a coSource); a phrase whose head is a room is also ``room``; a phrase
-    after one of the language's ``attribute_prepositions`` ("the guy *with* the red hoodie") gives an argument
+    after one of the language's ``attribute_prepositions`` ("the man *with* the green scarf") gives an argument
     of type ``attribute`` for each of its conjuncts. The phrase of a type in ``partitive`` runs on through "of" ("a bottle
     *of wine*"), and that of a type in ``whole`` to the end of its element ("follow the person *in front of
-    you*"), short of an attribute preposition. Empty: none of this (the converter before these rules)."""
+    you*"), short of an attribute preposition. A task of a type in ``relative`` anchored just after a relative
+    pronoun ("the radio *that is* on the shelf") is folded into the task of the pronoun's antecedent: its place
+    arguments become the antecedent's nested ones. Empty: none of this (the converter before these rules)."""
 
     roles: dict[str, tuple[str, ...]] = field(default_factory=dict)
     room: str | None = None
     attribute: str | None = None
     partitive: frozenset[str] = frozenset()
     whole: frozenset[str] = frozenset()
+    relative: frozenset[str] = frozenset()  # task types that are no task after a relative pronoun (`fold_relative`)
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,7 @@ class LanguageRules:
     conjunction: frozenset[str] = frozenset()
     attribute_prepositions: frozenset[str] = frozenset()
     partitive: frozenset[str] = frozenset()  # "of" in "a bottle of wine": an object's phrase runs on through it
+    relative_pronouns: frozenset[str] = frozenset()
 
 
 @dataclass(frozen=True)
@@ -204,11 +208,13 @@ def load_mapping(path: Path | None = None) -> HuricMapping:
                 expletive=frozenset(pos.get("expletive", ())), conjunction=frozenset(pos.get("conjunction", ())),
                 attribute_prepositions=frozenset(
                     w.lower() for w in data.get("attribute_prepositions", {}).get(lang, ())),
-                partitive=frozenset(w.lower() for w in data.get("partitive", {}).get(lang, ())))
+                partitive=frozenset(w.lower() for w in data.get("partitive", {}).get(lang, ())),
+                relative_pronouns=frozenset(w.lower() for w in data.get("relative_pronouns", {}).get(lang, ())))
         spec = data.get("nested") or {}
         nested = NestedRules(roles={k: tuple(v) for k, v in (spec.get("roles") or {}).items()},
                              room=spec.get("room"), attribute=spec.get("attribute"),
-                             partitive=frozenset(spec.get("partitive") or ()), whole=frozenset(spec.get("whole") or ()))
+                             partitive=frozenset(spec.get("partitive") or ()), whole=frozenset(spec.get("whole") or ()),
+                             relative=frozenset(spec.get("relative") or ()))
     except (KeyError, TypeError, AttributeError) as e:
         raise InputError(f"not a HuRIC mapping file (missing or malformed {e})", file=str(path),
                          fix="see schemas/mappings/huric.json for the layout") from None
@@ -305,6 +311,7 @@ class HuricReport:
     grounding: Counter = field(default_factory=Counter)  # tagged, and why not
     unmapped_types: Counter = field(default_factory=Counter)  # entity type -> n (grounded token, no class)
     nested: Counter = field(default_factory=Counter)  # argument type -> n read inside another's element
+    relative: Counter = field(default_factory=Counter)  # relative-clause tasks folded / kept
     status: Counter = field(default_factory=Counter)
     comparison: "ReadmeComparison | None" = None
 
@@ -319,7 +326,7 @@ class HuricReport:
             "elements_mapped": keyed(self.elements_mapped), "elements_unmapped": keyed(self.elements_unmapped),
             "anomalies": keyed(self.anomalies), "pronouns": keyed(self.pronouns),
             "grounding": keyed(self.grounding), "unmapped_entity_types": keyed(self.unmapped_types),
-            "nested_arguments": keyed(self.nested),
+            "nested_arguments": keyed(self.nested), "relative_clauses": keyed(self.relative),
             "readme_comparison": self.comparison.as_dict() if self.comparison else None,
         }
 
@@ -504,7 +511,7 @@ def whole_span(sent: _Sentence, fe: FrameElement, span: Span) -> Span:
 def nested_arguments(sent: _Sentence, fe: FrameElement, arg_type: str, span: Span, head: int,
                      rules: NestedRules, multiword: list[tuple[str, ...]]) -> list["_Arg"]:
     """The arguments tagE reads inside one element besides its head's (see `NestedRules`): "to the couch *in the
-    living room*" adds a coGoal and an Area on "living room"; "the guy *with the blue jacket*" a Category."""
+    living room*" adds a coGoal and an Area on "living room"; "the man *with the green scarf*" a Category."""
     if arg_type not in rules.roles:
         return []
     idx = set(_element_indices(sent, fe))
@@ -531,6 +538,40 @@ def nested_arguments(sent: _Sentence, fe: FrameElement, arg_type: str, span: Spa
         if sent.is_room(h):
             add(rules.room, tokens)
     return out
+
+
+def fold_relative(sent: _Sentence, per_task: list[tuple[Task, list["_Arg"]]], rules: NestedRules,
+                  counts: Counter, clauses: Counter) -> tuple[list[tuple[Task, list["_Arg"]]], dict[int, int]]:
+    """Fold each relative-clause task ("the radio *that is* on the shelf", a Being_located in HuRIC) into the task
+    whose argument ends just before the relative pronoun: its Theme (the pronoun) goes, and its Source becomes
+    the antecedent's first nested role (a Theme's Source, a Goal's coGoal); its other place arguments (Area,
+    Containing_object) keep their type. The release makes 92 of its 95 such clauses no task. A clause without
+    such an antecedent stays a task. Returns the tasks and, for every old task index, its new one."""
+    folded: dict[int, int] = {}
+    for k, (task, args) in enumerate(per_task):
+        p = task.span.start - 1
+        if task.type not in rules.relative or p < 0 or sent.word(p) not in sent.rules.relative_pronouns:
+            continue
+        hosts = [(j, a) for j, (_, other) in enumerate(per_task) if j != k and j not in folded
+                 for a in other if a.span.end == p - 1 and not sent.is_pronoun(a.head)]
+        if not hosts:
+            clauses["kept as a task (no antecedent argument)"] += 1
+            continue
+        j, host = hosts[0]
+        roles = rules.roles.get(host.type, ())
+        for a in args:
+            if a.span.start <= p:  # the pronoun itself ("that" as the clause's Theme)
+                continue
+            kind = (roles[0] if roles else None) if a.type == "Source" else a.type
+            if kind is not None:
+                per_task[j][1].append(_Arg(a.element, kind, a.span, a.head, a.modifiers))
+                counts[kind] += 1
+        folded[k] = j
+        clauses["folded into their antecedent's task"] += 1
+    kept = [k for k in range(len(per_task)) if k not in folded]
+    new_index = {k: i for i, k in enumerate(kept)}
+    index = {k: new_index.get(k, new_index.get(folded.get(k, -1), -1)) for k in range(len(per_task))}
+    return [per_task[k] for k in kept], index
 
 
 # ----------------------------------------------------------------------------------------------- conversion
@@ -678,6 +719,13 @@ def convert_example(ex: HuricExample, rel: Path, options: HuricOptions, mapping:
             frame_record["task"] = len(per_task)
             per_task.append((Task(span=Span(start=lu[0], end=lu[-1]), type=task_type), args))
             all_args.extend(args)
+
+    if options.spans == "tage" and mapping.nested.relative:
+        per_task, index = fold_relative(sent, per_task, mapping.nested, report.nested, report.relative)
+        for record in frames_out:
+            if "task" in record:
+                record["task"] = index[record["task"]]
+        all_args = [a for _, args in per_task for a in args]
 
     if options.resolve_pronouns:
         for _, args in per_task:

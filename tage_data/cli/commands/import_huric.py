@@ -59,6 +59,8 @@ def import_huric(
     if r.nested:
         msg.info(f"{sum(r.nested.values())} arguments read inside another's element: "
                  + ", ".join(f"{k} {v}" for k, v in r.nested.most_common()))
+    if r.relative:
+        msg.info("relative clauses: " + ", ".join(f"{v} {k}" for k, v in r.relative.most_common()))
     if r.pronouns:
         msg.info("pronouns: " + ", ".join(f"{v} {k}" for k, v in r.pronouns.items()))
     if r.grounding:
