@@ -13,6 +13,10 @@ natively). A finished run (``result.json`` present) is reused, so the script can
 recipe's schedule (the linear rate reaches 0 only at the end of the last epoch), so it is not the recipe's result:
 the script says so loudly beside its figures. An earlier default of 30 minutes did that silently on a CPU
 that needs 2 minutes an epoch.
+
+``--huric-half-a`` adds half of the HuRIC commands the release lacks to training (split ``huric_a``, and
+``train.train_split=train,dev,huric_a``): see :func:`huric_half_a`. The other half stays out, for
+benchmarks/bench_ood.py-style scoring of commands the run never saw.
 """
 
 from __future__ import annotations
@@ -28,6 +32,41 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT / ".." / "shared"
 sys.path.insert(0, str(ROOT))
+
+
+HURIC_SPLIT = "huric_a"
+
+
+def huric_half_a(release: list, converted: list, vocabulary: str = "tage-release@1") -> list:
+    """Half A of the HuRIC commands as training instructions (split ``huric_a``): English, with a task, a layer of
+    ``vocabulary`` and status done, no lower-cased text in any release split, and an even sha256 of the id (half B,
+    the odd ones, is held out). Session 8 chose the halves this way; RESULTS.md, sessions 8 and 16."""
+    import hashlib
+
+    seen = {tuple(t.lower() for t in ins.tokens) for ins in release}
+    return [ins.model_copy(update={"split": HURIC_SPLIT}) for ins in converted
+            if (ins.provenance.extra or {}).get("language") == "en" and ins.tasks
+            and tuple(t.lower() for t in ins.tokens) not in seen and ins.layer(vocabulary) is not None
+            and ins.status.value == "done" and int(hashlib.sha256(ins.id.encode()).hexdigest(), 16) % 2 == 0]
+
+
+def add_huric_half_a(corpus: Path) -> int:
+    """Rewrite the imported release at ``corpus`` with half A of HuRIC (converted with --resolve-pronouns) added."""
+    import shutil
+
+    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
+    from tage_data.converters.release import REPAIR_LOG
+    from tage_data.corpus import read_instructions, write_corpus
+
+    release = read_instructions(corpus)
+    half = huric_half_a(release, list(iter_huric(SHARED / "corpora" / "huric", HuricOptions(resolve_pronouns=True),
+                                                 HuricReport())))
+    tmp = corpus.with_name(corpus.name + ".huric")
+    write_corpus(tmp, release + half, name="tage-release+huric-half-a")
+    shutil.copy(corpus / REPAIR_LOG, tmp / REPAIR_LOG)
+    shutil.rmtree(corpus)
+    tmp.rename(corpus)
+    return len(half)
 
 
 def test_scores(run: Path, test: list, precision: str, model: str = "best") -> dict:
@@ -100,6 +139,8 @@ def main() -> None:
     ap.add_argument("--baseline-set", nargs="*", default=[], help="config overrides for the baseline runs")
     ap.add_argument("--errata", action="store_true",
                     help="import the release with the errata that ship with tagE (tage import tage-release --errata)")
+    ap.add_argument("--huric-half-a", action="store_true",
+                    help="also train on half of the HuRIC commands the release lacks (see huric_half_a)")
     args = ap.parse_args()
 
     release = SHARED / "corpora" / "tage-release"
@@ -112,6 +153,16 @@ def main() -> None:
     corpus = args.out / "corpus"
     if not (corpus / "manifest.json").exists():
         import_release(release, corpus, errata=bundled_errata("tage-release") if args.errata else None)
+        if args.huric_half_a:
+            if not (SHARED / "corpora" / "huric").exists():
+                sys.exit(f"--huric-half-a: HuRIC is not at {SHARED / 'corpora' / 'huric'}")
+            print(f"added {add_huric_half_a(corpus)} HuRIC commands as split {HURIC_SPLIT}", flush=True)
+    with_huric = (corpus / f"{HURIC_SPLIT}.jsonl").is_file()
+    if with_huric != args.huric_half_a:
+        sys.exit(f"{corpus} was built {'with' if with_huric else 'without'} HuRIC half A; "
+                 f"{'add' if with_huric else 'drop'} --huric-half-a or use another --out")
+    if args.huric_half_a and not any(o.startswith("train.train_split=") for o in args.set):
+        args.set = [*args.set, f"train.train_split=train,dev,{HURIC_SPLIT}"]
     log = corpus / REPAIR_LOG
     corrected = log.is_file() and '"action": "corrected"' in log.read_text(encoding="utf-8")
     if corrected != args.errata:  # a corpus left by an earlier run with the other choice
