@@ -81,7 +81,7 @@ class FrameRule:
 
 @dataclass(frozen=True)
 class NestedRules:
-    """Arguments tagE reads inside one HuRIC element, after its head ("the mug *in the kitchen*").
+    """Arguments tagE reads inside one HuRIC element, after its head ("the plate *in the kitchen*").
 
     ``roles[T]`` lists the types of the first, second, ... prepositional phrase after an argument of type T
     (a Theme's are its Source, then a coSource); a phrase whose head is a room is also ``room``; a phrase
@@ -510,7 +510,7 @@ def whole_span(sent: _Sentence, fe: FrameElement, span: Span) -> Span:
 
 def nested_arguments(sent: _Sentence, fe: FrameElement, arg_type: str, span: Span, head: int,
                      rules: NestedRules, multiword: list[tuple[str, ...]]) -> list["_Arg"]:
-    """The arguments tagE reads inside one element besides its head's (see `NestedRules`): "to the couch *in the
+    """The arguments tagE reads inside one element besides its head's (see `NestedRules`): "to the bench *in the
     living room*" adds a coGoal and an Area on "living room"; "the man *with the green scarf*" a Category."""
     if arg_type not in rules.roles:
         return []
@@ -528,7 +528,7 @@ def nested_arguments(sent: _Sentence, fe: FrameElement, arg_type: str, span: Spa
     for p in sorted(i for i in idx if i > span.end and sent.pos(i) in sent.rules.preposition):
         tokens = _phrase_after(sent, idx, p)
         h = _phrase_head(sent, tokens)
-        if h is None or sent.is_spatial(h):  # "on the *right side* of the bed" is about the bed
+        if h is None or sent.is_spatial(h):  # "on the *left side* of the sofa" is about the sofa
             continue
         if sent.word(p) in sent.rules.attribute_prepositions:
             for part in _conjuncts(sent, tokens):
