@@ -32,6 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT / ".." / "shared"
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 
 HURIC_SPLIT = "huric_a"
@@ -43,11 +44,11 @@ def huric_half_a(release: list, converted: list, vocabulary: str = "tage-release
     the odd ones, is held out). Session 8 chose the halves this way; RESULTS.md, sessions 8 and 16."""
     import hashlib
 
-    seen = {tuple(t.lower() for t in ins.tokens) for ins in release}
-    return [ins.model_copy(update={"split": HURIC_SPLIT}) for ins in converted
-            if (ins.provenance.extra or {}).get("language") == "en" and ins.tasks
-            and tuple(t.lower() for t in ins.tokens) not in seen and ins.layer(vocabulary) is not None
-            and ins.status.value == "done" and int(hashlib.sha256(ins.id.encode()).hexdigest(), 16) % 2 == 0]
+    from bench_ood import huric_not_in_release
+
+    return [ins.model_copy(update={"split": HURIC_SPLIT}) for ins in huric_not_in_release(release, converted)
+            if ins.layer(vocabulary) is not None and ins.status.value == "done"
+            and int(hashlib.sha256(ins.id.encode()).hexdigest(), 16) % 2 == 0]
 
 
 def add_huric_half_a(corpus: Path) -> int:
@@ -62,6 +63,8 @@ def add_huric_half_a(corpus: Path) -> int:
     half = huric_half_a(release, list(iter_huric(SHARED / "corpora" / "huric", HuricOptions(resolve_pronouns=True),
                                                  HuricReport())))
     tmp = corpus.with_name(corpus.name + ".huric")
+    if tmp.exists():  # left by an interrupted run of this function
+        shutil.rmtree(tmp)
     write_corpus(tmp, release + half, name="tage-release+huric-half-a")
     shutil.copy(corpus / REPAIR_LOG, tmp / REPAIR_LOG)
     shutil.rmtree(corpus)

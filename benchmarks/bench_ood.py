@@ -39,14 +39,21 @@ def key(ins) -> tuple[str, ...]:
     return tuple(t.lower() for t in ins.tokens)
 
 
+def huric_not_in_release(release: list, huric_all: list) -> list:
+    """The English HuRIC commands with a task whose lower-cased tokens match no release instruction. English only:
+    the release is English, and so is the encoder (HuRIC's 241 Italian commands scored near 0)."""
+    seen = {key(i) for i in release}
+    return [i for i in huric_all
+            if (i.provenance.extra or {}).get("language") == "en" and i.tasks and key(i) not in seen]
+
+
 def test_sets(release: list, huric_all: list) -> dict[str, list]:
     from tage_data.corpus import read_instructions
 
     seen = {key(i) for i in release}
     household = [i for i in read_instructions(ROOT / "corpora" / "household" / "corpus") if i.split == "test"]
-    # English only: the release is English, and so is the encoder (HuRIC's 241 Italian commands scored near 0)
     english = [i for i in huric_all if (i.provenance.extra or {}).get("language") == "en"]
-    huric = [i for i in english if key(i) not in seen and i.tasks]
+    huric = huric_not_in_release(release, huric_all)
     print(f"release test {sum(i.split == 'test' for i in release)}; household test {len(household)} "
           f"({sum(key(i) in seen for i in household)} also in the release); HuRIC converted {len(huric_all)} "
           f"({len(english)} English), {len(huric)} English with a task and not in the release")
