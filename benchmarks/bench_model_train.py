@@ -14,9 +14,9 @@ recipe's schedule (the linear rate reaches 0 only at the end of the last epoch),
 the script says so loudly beside its figures. An earlier default of 30 minutes did that silently on a CPU
 that needs 2 minutes an epoch.
 
-``--huric-half-a`` adds half of the HuRIC commands the release lacks to training (split ``huric_a``, and
-``train.train_split=train,dev,huric_a``): see :func:`huric_half_a`. The other half stays out, for
-benchmarks/bench_ood.py-style scoring of commands the run never saw.
+``--huric`` also trains on the train split of HuRIC's English commands as benchmarks/bench_ood.py's
+:func:`huric_split` builds it (``OUT/huric-split``; ``train.extra_corpora``, ``train.extra_splits=train``); its
+test split stays out, for bench_ood.py's held-out row.
 """
 
 from __future__ import annotations
@@ -33,43 +33,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT / ".." / "shared"
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
-
-
-HURIC_SPLIT = "huric_a"
-
-
-def huric_half_a(release: list, converted: list, vocabulary: str = "tage-release@1") -> list:
-    """Half A of the HuRIC commands as training instructions (split ``huric_a``): English, with a task, a layer of
-    ``vocabulary`` and status done, no lower-cased text in any release split, and an even sha256 of the id (half B,
-    the odd ones, is held out). Session 8 chose the halves this way; RESULTS.md, sessions 8 and 16."""
-    import hashlib
-
-    from bench_ood import huric_not_in_release
-
-    return [ins.model_copy(update={"split": HURIC_SPLIT}) for ins in huric_not_in_release(release, converted)
-            if ins.layer(vocabulary) is not None and ins.status.value == "done"
-            and int(hashlib.sha256(ins.id.encode()).hexdigest(), 16) % 2 == 0]
-
-
-def add_huric_half_a(corpus: Path) -> int:
-    """Rewrite the imported release at ``corpus`` with half A of HuRIC (converted with --resolve-pronouns) added."""
-    import shutil
-
-    from tage_data.converters.huric import HuricOptions, HuricReport, iter_huric
-    from tage_data.converters.release import REPAIR_LOG
-    from tage_data.corpus import read_instructions, write_corpus
-
-    release = read_instructions(corpus)
-    half = huric_half_a(release, list(iter_huric(SHARED / "corpora" / "huric", HuricOptions(resolve_pronouns=True),
-                                                 HuricReport())))
-    tmp = corpus.with_name(corpus.name + ".huric")
-    if tmp.exists():  # left by an interrupted run of this function
-        shutil.rmtree(tmp)
-    write_corpus(tmp, release + half, name="tage-release+huric-half-a")
-    shutil.copy(corpus / REPAIR_LOG, tmp / REPAIR_LOG)
-    shutil.rmtree(corpus)
-    tmp.rename(corpus)
-    return len(half)
 
 
 def test_scores(run: Path, test: list, precision: str, model: str = "best") -> dict:
@@ -138,12 +101,14 @@ def main() -> None:
     ap.add_argument("--baseline-seeds", type=int, nargs="+", default=None, help="seeds of the baseline (default: --seeds)")
     ap.add_argument("--skip-baseline", action="store_true")
     ap.add_argument("--only-baseline", action="store_true")
-    ap.add_argument("--set", nargs="*", default=[], help="config overrides for the tagE runs, e.g. train.head_lr=1e-3")
-    ap.add_argument("--baseline-set", nargs="*", default=[], help="config overrides for the baseline runs")
+    ap.add_argument("--set", nargs="*", action="extend", default=[],
+                    help="config overrides for the tagE runs, e.g. train.head_lr=1e-3 (repeatable)")
+    ap.add_argument("--baseline-set", nargs="*", action="extend", default=[],
+                    help="config overrides for the baseline runs (repeatable)")
     ap.add_argument("--errata", action="store_true",
                     help="import the release with the errata that ship with tagE (tage import tage-release --errata)")
-    ap.add_argument("--huric-half-a", action="store_true",
-                    help="also train on half of the HuRIC commands the release lacks (see huric_half_a)")
+    ap.add_argument("--huric", action="store_true",
+                    help="also train on the train split of HuRIC English (bench_ood.huric_split; ../shared needed)")
     args = ap.parse_args()
 
     release = SHARED / "corpora" / "tage-release"
@@ -156,16 +121,13 @@ def main() -> None:
     corpus = args.out / "corpus"
     if not (corpus / "manifest.json").exists():
         import_release(release, corpus, errata=bundled_errata("tage-release") if args.errata else None)
-        if args.huric_half_a:
-            if not (SHARED / "corpora" / "huric").exists():
-                sys.exit(f"--huric-half-a: HuRIC is not at {SHARED / 'corpora' / 'huric'}")
-            print(f"added {add_huric_half_a(corpus)} HuRIC commands as split {HURIC_SPLIT}", flush=True)
-    with_huric = (corpus / f"{HURIC_SPLIT}.jsonl").is_file()
-    if with_huric != args.huric_half_a:
-        sys.exit(f"{corpus} was built {'with' if with_huric else 'without'} HuRIC half A; "
-                 f"{'add' if with_huric else 'drop'} --huric-half-a or use another --out")
-    if args.huric_half_a and not any(o.startswith("train.train_split=") for o in args.set):
-        args.set = [*args.set, f"train.train_split=train,dev,{HURIC_SPLIT}"]
+    if args.huric:
+        from bench_ood import huric_split
+
+        if not (SHARED / "corpora" / "huric").exists():
+            sys.exit(f"--huric: HuRIC is not at {SHARED / 'corpora' / 'huric'}")
+        extra = huric_split(args.out, SHARED / "corpora" / "huric")
+        args.set = [*args.set, f"train.extra_corpora={extra}", "train.extra_splits=train"]
     log = corpus / REPAIR_LOG
     corrected = log.is_file() and '"action": "corrected"' in log.read_text(encoding="utf-8")
     if corrected != args.errata:  # a corpus left by an earlier run with the other choice

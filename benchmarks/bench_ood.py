@@ -10,7 +10,9 @@ Scores each model (strict F1 of the paper, without and with grounding; tage_data
 * the HuRIC 2.1 English commands converted by ``tage import huric --resolve-pronouns`` whose lower-cased
   tokens match no instruction of any release split: the commands the release did not take. Pronouns are
   resolved because tagE resolves them (an "it" points at its antecedent's span), and the Italian commands
-  are left out because the release and its encoder are English.
+  are left out because the release and its encoder are English;
+* those of them in the test split of :func:`huric_split`, the half the recipe's extra corpus holds out (a model
+  trained with ``train.extra_corpora`` has learned the other half, so only this row measures it).
 
 and prints each gap to the release test; also household test re-weighted to the release test's mix of task
 types (``reweighted``): the household corpus covers the rare types about evenly, the release mostly four. The
@@ -47,7 +49,28 @@ def huric_not_in_release(release: list, huric_all: list) -> list:
             if (i.provenance.extra or {}).get("language") == "en" and i.tasks and key(i) not in seen]
 
 
-def test_sets(release: list, huric_all: list) -> dict[str, list]:
+HURIC_RATIOS = "train=0.5,test=0.5"  # of `tage split` on HuRIC English: the recipe learns train, this check scores test
+HURIC_SEED = 0
+
+
+def huric_split(folder: Path, huric: Path = SHARED / "huric") -> Path:
+    """HuRIC's English commands split as the recipe uses them (docs/model.md): ``tage import huric --resolve-pronouns
+    -l en`` into ``folder/huric-en``, then ``tage split --ratios train=0.5,test=0.5 --seed 0`` into
+    ``folder/huric-split``, which is returned (and reused when present). Training adds its train split
+    (``train.extra_corpora``, ``train.extra_splits=train``); :func:`test_sets` holds its test split out."""
+    from tage_data.converters.huric import HuricOptions, import_huric
+    from tage_data.splitting import SplitOptions, parse_split_spec, split_corpus
+
+    out = folder / "huric-split"
+    if not (out / "manifest.json").exists():
+        import_huric(huric, folder / "huric-en", HuricOptions(resolve_pronouns=True, languages=("en",)))
+        split_corpus(folder / "huric-en", out, SplitOptions(spec=parse_split_spec(HURIC_RATIOS), seed=HURIC_SEED))
+    return out
+
+
+def test_sets(release: list, huric_all: list, held_out: frozenset[str] = frozenset()) -> dict[str, list]:
+    """The test sets by name. ``held_out``: the ids of HuRIC's held-out split (:func:`huric_split`), scored apart
+    from the whole set, since a model trained with the recipe's extra corpus has learned the rest."""
     from tage_data.corpus import read_instructions
 
     seen = {key(i) for i in release}
@@ -56,9 +79,13 @@ def test_sets(release: list, huric_all: list) -> dict[str, list]:
     huric = huric_not_in_release(release, huric_all)
     print(f"release test {sum(i.split == 'test' for i in release)}; household test {len(household)} "
           f"({sum(key(i) in seen for i in household)} also in the release); HuRIC converted {len(huric_all)} "
-          f"({len(english)} English), {len(huric)} English with a task and not in the release")
-    return {"release test": [i for i in release if i.split == "test"],
+          f"({len(english)} English), {len(huric)} English with a task and not in the release, "
+          f"{sum(i.id in held_out for i in huric)} of them in the held-out split")
+    sets = {"release test": [i for i in release if i.split == "test"],
             "household test": [i for i in household if key(i) not in seen], "HuRIC not in the release": huric}
+    if held_out:
+        sets["HuRIC held out (split test)"] = [i for i in huric if i.id in held_out]
+    return sets
 
 
 def converter_ceiling(release: list, huric_all: list) -> float:
@@ -122,8 +149,9 @@ def main() -> None:
             corpus = Path(tmp) / "release"
             import_release(SHARED / "tage-release", corpus)
         release = read_instructions(corpus)
+        held_out = frozenset(i.id for i in read_instructions(huric_split(Path(tmp))) if i.split == "test")
     huric_all = list(iter_huric(SHARED / "huric", HuricOptions(resolve_pronouns=True), HuricReport()))  # used twice
-    sets = test_sets(release, huric_all)
+    sets = test_sets(release, huric_all, held_out)
     ceiling = converter_ceiling(release, huric_all)
     mixed = "household test, release's type mix"
     sizes = {**{name: len(gold) for name, gold in sets.items()}, mixed: len(sets["household test"])}

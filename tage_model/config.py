@@ -58,6 +58,14 @@ class TrainConfig:
     # Leave out of training every instruction whose text (tage_data.text.identity_key) also occurs in these splits
     # (a comma list, e.g. "test"): no test input is learned, whichever split it was filed under.
     exclude_texts_of: str = ""
+    # More training data from other corpora: a comma list of corpus folders (e.g. `tage import huric`, then `tage
+    # split`). Learned: their instructions of extra_splits (a comma list; empty: every split), of train.statuses (empty:
+    # done only, as a converter marks what it could not settle), and none whose text (identity_key) the main corpus,
+    # in any split, or an earlier extra corpus has: the main corpus's annotation wins and none of its test inputs
+    # leaks in. One without a layer of train.vocabulary gets no grounding target (its converter did not ground it).
+    # Dev, selection and calibration use the main corpus only.
+    extra_corpora: str = ""
+    extra_splits: str = ""
     vocabulary: str = DEFAULT_VOCABULARY  # grounding layer to learn
     # Train (and select on dev) only instructions of these statuses, a comma list ("done", "done,needs_review");
     # empty: all. An annotated queue holds todo instructions with no tasks: they are not training data.

@@ -176,6 +176,10 @@ def train(cfg: Config, log=None) -> TrainResult:
                                    if t.ungrounded == "outside" else "no grounding target (train.ungrounded=unknown)"))
     if t.limit_train:
         train_ex = train_ex[: t.limit_train]
+    if extra := extra_examples(t, labels, log):
+        log(f"training on {len(train_ex) + len(extra)} instructions: {len(train_ex)} of the corpus, {len(extra)} of "
+            f"extra corpora")
+        train_ex = train_ex + extra
     dev_gold = [r.instruction for r in iter_records(t.corpus)
                 if (i := r.instruction).split == t.dev_split and (statuses is None or i.status in statuses)]
     if not dev_gold:
@@ -355,6 +359,50 @@ def texts_of(corpus: str, splits: str, train_splits: tuple[str, ...], log) -> fr
     for name in (s for s, k in keys.items() if not k):  # a corpus without a test split, or a misspelt name
         log(f"train.exclude_texts_of: the corpus has no split {name!r}, so it keeps nothing out of training")
     return frozenset().union(*keys.values())
+
+
+def extra_examples(t, labels: Labels, log) -> list:
+    """The training examples of ``train.extra_corpora`` (see :class:`~tage_model.config.TrainConfig`), each corpus
+    reported in one line: how many it gives, and what it leaves out and why."""
+    from tage_data.model import Status
+
+    names = comma_list(t.extra_corpora)
+    if not names:
+        return []
+    fix = "train.extra_corpora: a comma list of corpus folders other than train.corpus (e.g. from `tage import huric`)"
+    seen = {identity_key(r.instruction.text) for r in iter_records(t.corpus)}
+    statuses = statuses_of(t.statuses) or frozenset({Status.done})
+    wanted = comma_list(t.extra_splits) or None
+    out: list = []
+    for name in names:
+        path = Path(name)
+        if not path.exists():
+            raise InputError("no such extra corpus", file=name, fix=fix)
+        if path.resolve() == Path(t.corpus).resolve():
+            raise InputError("this extra corpus is the training corpus itself", file=name, fix=fix)
+        chosen = [r.instruction for r in iter_records(path) if wanted is None or r.instruction.split in wanted]
+        other_status = [i.id for i in chosen if i.status not in statuses]
+        skipped: list[str] = []
+        no_layer: list[str] = []
+        excluded: list[str] = []
+        examples = load_examples(path, wanted, labels, skipped, statuses, "unknown", no_layer, frozenset(seen),
+                                 excluded)
+        seen |= {identity_key(i.text) for i in chosen if i.status in statuses}
+        which = f"split {', '.join(wanted)}" if wanted else "every split"
+        said = [f"{name}: {len(examples)} instructions of {which} learned"]
+        if excluded:
+            said.append(f"{len(excluded)} left out because the main corpus or an earlier extra corpus has its text "
+                        f"(e.g. {excluded[0]})")
+        if other_status:
+            said.append(f"{len(other_status)} left out for their status (only "
+                        f"{', '.join(sorted(s.value for s in statuses))} ones are learned; e.g. {other_status[0]})")
+        if no_layer:
+            said.append(f"{len(no_layer)} without a {t.vocabulary} layer: no grounding target (e.g. {no_layer[0]})")
+        log("; ".join(said))
+        for s in skipped[:5]:
+            log(f"skipped (cannot be encoded): {s}")
+        out += examples
+    return out
 
 
 AVERAGE_FILE = "average.safetensors"  # in last/: the running sum behind averaged/, so that a resumed run keeps it

@@ -59,3 +59,28 @@ def test_the_huric_set_is_the_english_commands_the_release_lacks():
              _instruction("h/4", "look around", "en", tasks=False)]
     sets = bench_ood.test_sets(release, huric)
     assert [i.id for i in sets["HuRIC not in the release"]] == ["h/2"]
+
+
+HURIC = ROOT.parent / "shared" / "corpora" / "huric"
+
+
+@pytest.mark.skipif(not HURIC.exists(), reason="HuRIC is not under ../shared")
+def test_the_held_out_huric_split_is_what_the_documented_commands_write(tmp_path):
+    import subprocess
+    import sys
+
+    from tage_data.corpus import read_instructions
+    from tage_data.text import identity_key
+
+    got = bench_ood.huric_split(tmp_path / "bench", HURIC)
+    tage = [sys.executable, "-m", "tage_data.cli"]
+    for cmd in (["import", "huric", str(HURIC), "-o", str(tmp_path / "en"), "--resolve-pronouns", "-l", "en"],
+                ["split", str(tmp_path / "en"), "--ratios", bench_ood.HURIC_RATIOS, "--seed", str(bench_ood.HURIC_SEED),
+                 "-o", str(tmp_path / "split")]):
+        done = subprocess.run([*tage, *cmd], capture_output=True, text=True, cwd=ROOT)
+        assert done.returncode == 0, done.stderr
+    for name in ("train.jsonl", "test.jsonl"):
+        assert (got / name).read_bytes() == (tmp_path / "split" / name).read_bytes()
+    ins = read_instructions(got)
+    by = {s: {identity_key(i.text) for i in ins if i.split == s} for s in ("train", "test")}
+    assert len(ins) == 656 and {i.split for i in ins} == {"train", "test"} and not by["train"] & by["test"]

@@ -389,6 +389,9 @@ def test_real_corpus_variants_validate(tmp_path, options):
     report = import_huric(REAL, out, HuricOptions(**options))
     assert report.converted == (241 if options.get("languages") else 897)
     assert errors_of(out) == []
+    if options.get("languages"):  # the README's English tables are not compared with an Italian-only conversion
+        assert report.comparison.checked > 0
+        assert {d.language for d in report.comparison.disagreements} <= {"it"}
 
 
 def test_language_and_subset_from_any_level_of_the_layout(tmp_path):

@@ -15,7 +15,7 @@ torch.set_num_threads(1)  # these tiny models gain nothing from more threads, an
 
 from tage_data.corpus import read_instructions, write_corpus, write_jsonl  # noqa: E402
 from tage_data.errors import InputError  # noqa: E402
-from tage_data.model import Argument, GroundingLayer, Instruction, Span, Task  # noqa: E402
+from tage_data.model import Argument, GroundingLayer, Instruction, Span, Status, Task  # noqa: E402
 from tage_data.scoring import score_instructions  # noqa: E402
 from tage_model.checkpoint import build_model, load_model, save_model  # noqa: E402
 from tage_model.config import load_config  # noqa: E402
@@ -877,3 +877,52 @@ def test_training_can_start_from_an_earlier_model(tmp_path):
         train(tiny_config(*common, f"train.out={tmp_path / 'e'}", f"train.init_from={first}", "model.hidden=32"))
     with pytest.raises(InputError, match="no such model folder"):
         train(tiny_config(*common, f"train.out={tmp_path / 'f'}", f"train.init_from={tmp_path / 'nothing'}"))
+
+
+def test_training_adds_the_chosen_splits_of_extra_corpora_and_leaves_out_what_the_main_corpus_has(tmp_path):
+    from tage_model.train import extra_examples, train
+
+    dev = [s.model_copy(update={"id": s.id + "-dev", "split": "dev"}) for s in SAMPLES[:3]]
+    write_corpus(tmp_path / "main", [*SAMPLES, *dev], name="samples")
+    # A converted corpus: split "a" is learned, split "b" held out. In "a": a text the main corpus has (another
+    # case), one not finished (todo), one without a grounding layer, and three new ones; the third new one's text
+    # is also in a second extra corpus, which is read after it and so loses it.
+    new = [_ins(20 + k, text, [(0, 0, "Picking", [(2, 2, "Theme")])], {2: "cup"}, split="a")
+           for k, text in enumerate(["grab the mug", "lift the glass", "get the bowl", "hold the plate"])]
+    new = [i.model_copy(update={"status": Status.done}) for i in new]
+    same = SAMPLES[3].model_copy(update={"id": "x/same", "split": "a", "text": "Open the FRIDGE", "status": Status.done})
+    todo = new[0].model_copy(update={"id": "x/todo", "text": "seize the jar", "status": Status.todo})
+    bare = new[1].model_copy(update={"id": "x/bare", "text": "raise the pot", "grounding": ()})
+    held = new[2].model_copy(update={"id": "x/held", "split": "b", "text": "fetch the pan"})
+    write_corpus(tmp_path / "x", [*new[:3], same, todo, bare, held], name="x")
+    write_corpus(tmp_path / "y", [new[3].model_copy(update={"id": "y/1", "text": "get the bowl"}),
+                                  new[3].model_copy(update={"id": "y/2"})], name="y")
+    labels = Labels.default(VOCAB)
+    lines: list[str] = []
+    common = [f"train.corpus={tmp_path / 'main'}", "train.batch_size=4", "train.progress=false",
+              "train.calibrate=false"]
+    cfg = tiny_config(*common, f"train.extra_corpora={tmp_path / 'x'}, {tmp_path / 'y'}", "train.extra_splits=a")
+    got = extra_examples(cfg.train, labels, lines.append)
+    assert [e.id for e in got] == ["sample/20", "sample/21", "sample/22", "x/bare", "y/2"]
+    bare_ex = next(e for e in got if e.id == "x/bare")
+    assert not bare_ex.grounded  # no layer in a converted corpus: not annotated, so no grounding target
+    said = "\n".join(lines)
+    assert f"{tmp_path / 'x'}: 4 instructions of split a learned" in said, said
+    assert "1 left out because the main corpus or an earlier extra corpus has its text (e.g. x/same)" in said, said
+    assert "1 left out for their status (only done ones are learned; e.g. x/todo)" in said, said
+    assert "1 without a tage-release@1 layer: no grounding target (e.g. x/bare)" in said, said
+    assert f"{tmp_path / 'y'}: 1 instructions of split a learned" in said and "(e.g. y/1)" in said, said
+
+    lines.clear()
+    r = train(tiny_config(*common, f"train.out={tmp_path / 'run'}", "train.epochs=1",
+                          f"train.extra_corpora={tmp_path / 'x'}", "train.extra_splits=a"), log=lines.append)
+    assert r.steps == 4  # 10 + 4 instructions, batches of 4
+    assert "training on 14 instructions: 10 of the corpus, 4 of extra corpora" in "\n".join(lines), lines
+    with pytest.raises(InputError, match="no usable instructions of split 'c'") as e:
+        extra_examples(tiny_config(*common, f"train.extra_corpora={tmp_path / 'x'}", "train.extra_splits=c").train,
+                       labels, lines.append)
+    assert str(tmp_path / "x") in str(e.value.file)
+    with pytest.raises(InputError, match="extra corpus"):
+        extra_examples(tiny_config(*common, f"train.extra_corpora={tmp_path / 'nothing'}").train, labels, print)
+    with pytest.raises(InputError, match="is the training corpus itself"):
+        extra_examples(tiny_config(*common, f"train.extra_corpora={tmp_path / 'main'}").train, labels, print)

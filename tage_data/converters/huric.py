@@ -875,7 +875,7 @@ class HuricConverter(Converter[HuricReport]):
         for ins in iter_huric(self.folder, self.options, self.report):
             counts.add(ins)
             yield ins
-        self.report.comparison = compare_with_readme(counts, tables)
+        self.report.comparison = compare_with_readme(counts, tables, self.options.languages)
 
     def report_files(self) -> dict[str, str]:
         return {REPORT: json.dumps(self.report.as_dict(), indent=2, ensure_ascii=False) + "\n"}
@@ -946,12 +946,18 @@ class ConvertedCounts:
             self.frame_sentences[(lang, name)] += 1
 
 
-def compare_with_readme(counts: ConvertedCounts, tables: ReadmeTables | None) -> ReadmeComparison:
+def compare_with_readme(counts: ConvertedCounts, tables: ReadmeTables | None,
+                        languages: Iterable[str] = ()) -> ReadmeComparison:
+    """The README's tables against the converted counts; ``languages`` (empty: all): those converted, the only ones
+    whose tables are compared."""
     if tables is None:
         return ReadmeComparison(readme_found=False)
     cmp = ReadmeComparison(readme_found=True)
+    asked = frozenset(languages)
 
     def check(what: str, lang: str, name: str, data: int, readme: int, sentences: int | None = None) -> None:
+        if asked and lang not in asked:
+            return
         cmp.checked += 1
         if data == readme:
             cmp.agree += 1
