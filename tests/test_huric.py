@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tage_data.converters.huric import (ElementRule, HuricMapping, HuricOptions, HuricReport, _Sentence, find_head,
-                                        import_huric, iter_huric, load_mapping, nested_arguments,
-                                        partitive_span, tage_span, whole_span)
+from tage_data.converters.huric import HuricOptions, HuricReport, import_huric, iter_huric
+from tage_data.converters.huric_mapping import ElementRule, HuricMapping, load_mapping
+from tage_data.converters.huric_spans import Sentence, find_head, nested_arguments, partitive_span, tage_span, whole_span
 from tage_data.converters.huric_readme import parse_readme_tables
 from tage_data.converters.huric_xml import FrameElement, HuricFileError, Token, parse_xml, read_hrc
 from tage_data.corpus import read_instructions
@@ -304,7 +304,7 @@ def test_cli_bad_input_is_one_clear_error(tmp_path):
 
 
 def test_type_map_must_name_real_classes(tmp_path):
-    from tage_data.converters.huric import load_type_map
+    from tage_data.converters.huric_mapping import load_type_map
 
     bad = tmp_path / "t.json"
     bad.write_text('{"vocabulary": "tage-release@1", "types": {"Couch": "couch"}}')
@@ -456,7 +456,7 @@ def elements(draw):
 def test_tage_span_lies_inside_its_element_around_its_head(case):
     lang, tokens, fe = case
     rules = load_mapping().language(lang)
-    sent = _Sentence(tokens, rules, {t.id: i for i, t in enumerate(tokens)})
+    sent = Sentence(tokens, rules, {t.id: i for i, t in enumerate(tokens)})
     head = find_head(sent, fe, Counter())
     span = tage_span(sent, fe, head, [])
     inside = {i - 1 for i in fe.token_ids}
@@ -493,7 +493,8 @@ def test_a_damaged_file_is_either_converted_or_reported(data):
         assert e.file == "x.hrc" and e.message
         return
     report = HuricReport()
-    from tage_data.converters.huric import convert_example, load_type_map
+    from tage_data.converters.huric import convert_example
+    from tage_data.converters.huric_mapping import load_type_map
 
     ins = convert_example(ex, Path("en/X/x.hrc"), HuricOptions(resolve_pronouns=True), load_mapping(),
                           load_type_map("tage-release@1"), report)
@@ -600,7 +601,7 @@ def test_a_mapping_without_nested_rules_reads_one_argument_per_element(tmp_path)
 def test_arguments_read_inside_an_element_lie_in_it_after_its_head(case, arg_type):
     lang, tokens, fe = case
     mapping = load_mapping()
-    sent = _Sentence(tokens, mapping.language(lang), {t.id: i for i, t in enumerate(tokens)})
+    sent = Sentence(tokens, mapping.language(lang), {t.id: i for i, t in enumerate(tokens)})
     head = find_head(sent, fe, Counter())
     span = tage_span(sent, fe, head, [])
     inside = {i - 1 for i in fe.token_ids}

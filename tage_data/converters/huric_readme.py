@@ -10,11 +10,14 @@ caption ``Table N:`` ends a table.
 from __future__ import annotations
 
 import re
+from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
 from ..input_files import MiB, read_bytes
+from ..model import Instruction
 
 MAX_README_BYTES = 4 * MiB  # HuRIC's README is 20 KB
 _TAG = re.compile(r"<[^>]+>")
@@ -99,3 +102,102 @@ def read_readme_tables(path: Path) -> ReadmeTables:
         return parse_readme_tables(read_bytes(path, "HuRIC README", max_bytes=MAX_README_BYTES).decode("utf-8"))
     except UnicodeDecodeError as e:
         raise InputError(f"the HuRIC README is not UTF-8 (byte {e.start})", file=str(path)) from None
+
+
+# ----------------------------------------------------------------------------------------------- README check
+
+@dataclass
+class Disagreement:
+    what: str  # "examples", "frame types", "predicates", "roles", "frame", "frame element"
+    language: str
+    name: str
+    data: int
+    readme: int
+    data_sentences: int | None = None  # for frames: sentences holding the frame, when it differs from instances
+
+    @property
+    def difference(self) -> int:
+        return self.data - self.readme
+
+    def __str__(self) -> str:
+        extra = f" ({self.data_sentences} sentences)" if self.data_sentences is not None else ""
+        name = f" {self.name}" if self.name else ""
+        return (f"{self.language} {self.what}{name}: data {self.data}{extra}, README {self.readme} "
+                f"({self.difference:+d})")
+
+
+@dataclass
+class ReadmeComparison:
+    readme_found: bool
+    checked: int = 0
+    agree: int = 0
+    disagreements: list[Disagreement] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        return {"readme_found": self.readme_found, "checked": self.checked, "agree": self.agree,
+                "disagreements": [{**d.__dict__, "difference": d.difference} for d in self.disagreements]}
+
+
+@dataclass
+class ConvertedCounts:
+    """Counts over the converted instructions, from each one's HuRIC provenance (what the README counts)."""
+
+    examples: Counter = field(default_factory=Counter)  # language -> examples
+    frames: Counter = field(default_factory=Counter)  # (language, frame) -> instances
+    frame_sentences: Counter = field(default_factory=Counter)  # (language, frame) -> examples holding it
+    elements: Counter = field(default_factory=Counter)  # (language, frame, element) -> n
+
+    def add(self, ins: Instruction) -> None:
+        extra = ins.provenance.extra if ins.provenance else {}
+        lang = extra.get("language")
+        if lang is None:
+            return
+        self.examples[lang] += 1
+        names = set()
+        for fr in extra.get("frames", ()):
+            self.frames[(lang, fr["frame"])] += 1
+            names.add(fr["frame"])
+            for el in fr["elements"]:
+                self.elements[(lang, fr["frame"], el["element"])] += 1
+        for name in names:
+            self.frame_sentences[(lang, name)] += 1
+
+
+def compare_with_readme(counts: ConvertedCounts, tables: ReadmeTables | None,
+                        languages: Iterable[str] = ()) -> ReadmeComparison:
+    """The README's tables against the converted counts; ``languages`` (empty: all): those converted, the only ones
+    whose tables are compared."""
+    if tables is None:
+        return ReadmeComparison(readme_found=False)
+    cmp = ReadmeComparison(readme_found=True)
+    asked = frozenset(languages)
+
+    def check(what: str, lang: str, name: str, data: int, readme: int, sentences: int | None = None) -> None:
+        if asked and lang not in asked:
+            return
+        cmp.checked += 1
+        if data == readme:
+            cmp.agree += 1
+        else:
+            cmp.disagreements.append(Disagreement(what, lang, name, data, readme,
+                                                  sentences if sentences not in (None, data) else None))
+
+    for lang, n in tables.examples.items():
+        check("examples", lang, "", counts.examples[lang], n)
+    for lang, n in tables.frame_types.items():
+        check("frame types", lang, "", len({f for (lg, f) in counts.frames if lg == lang}), n)
+    for lang, n in tables.predicates.items():
+        check("predicates", lang, "", sum(v for (lg, _), v in counts.frames.items() if lg == lang), n)
+    for lang, n in tables.roles.items():
+        check("roles", lang, "", len({el for (lg, _, el) in counts.elements if lg == lang}), n)
+    for (lang, frame), n in sorted(tables.frames.items()):
+        check("frame", lang, frame, counts.frames[(lang, frame)], n, counts.frame_sentences[(lang, frame)])
+    for (lang, frame), n in sorted(counts.frames.items()):  # frames in the data the README does not list
+        if lang in tables.languages and (lang, frame) not in tables.frames:
+            check("frame", lang, frame, n, 0)
+    for key, n in sorted(tables.elements.items()):
+        check("frame element", key[0], f"{key[1]}.{key[2]}", counts.elements[key], n)
+    for key, n in sorted(counts.elements.items()):
+        if key[0] in tables.languages and key not in tables.elements:
+            check("frame element", key[0], f"{key[1]}.{key[2]}", n, 0)
+    return cmp
