@@ -385,8 +385,13 @@ def extra_examples(t, labels: Labels, log) -> list:
         skipped: list[str] = []
         no_layer: list[str] = []
         excluded: list[str] = []
-        examples = load_examples(path, wanted, labels, skipped, statuses, "unknown", no_layer, frozenset(seen),
-                                 excluded)
+        try:
+            examples = load_examples(path, wanted, labels, skipped, statuses, "unknown", no_layer, frozenset(seen),
+                                     excluded)
+        except InputError as e:  # its fix names the main corpus's settings
+            raise InputError(e.message, file=e.file, line=e.line,
+                             fix="check the split names and statuses with `tage stats`, or set train.extra_splits "
+                                 "(empty: every split) / train.statuses") from None
         seen |= {identity_key(i.text) for i in chosen if i.status in statuses}
         which = f"split {', '.join(wanted)}" if wanted else "every split"
         said = [f"{name}: {len(examples)} instructions of {which} learned"]

@@ -921,7 +921,7 @@ def test_training_adds_the_chosen_splits_of_extra_corpora_and_leaves_out_what_th
     with pytest.raises(InputError, match="no usable instructions of split 'c'") as e:
         extra_examples(tiny_config(*common, f"train.extra_corpora={tmp_path / 'x'}", "train.extra_splits=c").train,
                        labels, lines.append)
-    assert str(tmp_path / "x") in str(e.value.file)
+    assert str(tmp_path / "x") in str(e.value.file) and "train.extra_splits" in e.value.fix
     with pytest.raises(InputError, match="extra corpus"):
         extra_examples(tiny_config(*common, f"train.extra_corpora={tmp_path / 'nothing'}").train, labels, print)
     with pytest.raises(InputError, match="is the training corpus itself"):
