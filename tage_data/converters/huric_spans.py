@@ -44,6 +44,17 @@ class Sentence:
         return self.word(i) in self.rules.rooms or self.lemma(i) in self.rules.rooms
 
 
+@dataclass
+class ElementArgument:
+    """An argument read from one frame element, before it joins its task."""
+
+    element: FrameElement
+    type: str
+    span: Span
+    head: int
+    modifiers: tuple[Modifier, ...] = ()
+
+
 def element_indices(sent: Sentence, fe: FrameElement) -> list[int]:
     return sorted(sent.index_of[t] for t in fe.token_ids)
 
@@ -188,7 +199,7 @@ def whole_span(sent: Sentence, fe: FrameElement, span: Span) -> Span:
 
 
 def nested_arguments(sent: Sentence, fe: FrameElement, arg_type: str, span: Span, head: int,
-                     rules: NestedRules, multiword: list[tuple[str, ...]]) -> list["ElementArgument"]:
+                     rules: NestedRules, multiword: list[tuple[str, ...]]) -> list[ElementArgument]:
     """The arguments tagE reads inside one element besides its head's (see `NestedRules`): "to the bench *in the
     living room*" adds a coGoal and an Area on "living room"; "the man *with the green scarf*" a Category."""
     if arg_type not in rules.roles:
@@ -219,8 +230,8 @@ def nested_arguments(sent: Sentence, fe: FrameElement, arg_type: str, span: Span
     return out
 
 
-def fold_relative(sent: Sentence, per_task: list[tuple[Task, list["ElementArgument"]]], rules: NestedRules,
-                  counts: Counter, clauses: Counter) -> tuple[list[tuple[Task, list["ElementArgument"]]], dict[int, int]]:
+def fold_relative(sent: Sentence, per_task: list[tuple[Task, list[ElementArgument]]], rules: NestedRules,
+                  counts: Counter, clauses: Counter) -> tuple[list[tuple[Task, list[ElementArgument]]], dict[int, int]]:
     """Fold each relative-clause task ("the radio *that is* on the shelf", a Being_located in HuRIC) into the task
     whose argument ends just before the relative pronoun: its Theme (the pronoun) goes, and its Source becomes
     the antecedent's first nested role (a Theme's Source, a Goal's coGoal); its other place arguments (Area,
@@ -252,13 +263,3 @@ def fold_relative(sent: Sentence, per_task: list[tuple[Task, list["ElementArgume
     index = {k: new_index.get(k, new_index.get(folded.get(k, -1), -1)) for k in range(len(per_task))}
     return [per_task[k] for k in kept], index
 
-
-@dataclass
-class ElementArgument:
-    """An argument read from one frame element, before it joins its task."""
-
-    element: FrameElement
-    type: str
-    span: Span
-    head: int
-    modifiers: tuple[Modifier, ...] = ()
