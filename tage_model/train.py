@@ -38,8 +38,8 @@ from tage_data.text import comma_list, identity_key
 
 from .augment import NameSwaps, epoch_examples
 from .checkpoint import build_model, init_from, save_model, write_json
-from .config import Config, statuses_of
-from .data import Labels, collate, load_examples
+from .config import Config, TrainConfig, statuses_of
+from .data import Example, Labels, collate, load_examples
 from .distributed import setup
 from .encoders import load_encoder, load_tokenizer
 
@@ -361,7 +361,7 @@ def texts_of(corpus: str, splits: str, train_splits: tuple[str, ...], log) -> fr
     return frozenset().union(*keys.values())
 
 
-def extra_examples(t, labels: Labels, log) -> list:
+def extra_examples(t: TrainConfig, labels: Labels, log) -> list[Example]:
     """The training examples of ``train.extra_corpora`` (see :class:`~tage_model.config.TrainConfig`), each corpus
     reported in one line: how many it gives, and what it leaves out and why."""
     from tage_data.model import Status
@@ -373,7 +373,7 @@ def extra_examples(t, labels: Labels, log) -> list:
     seen = {identity_key(r.instruction.text) for r in iter_records(t.corpus)}
     statuses = statuses_of(t.statuses) or frozenset({Status.done})
     wanted = comma_list(t.extra_splits) or None
-    out: list = []
+    out: list[Example] = []
     for name in names:
         path = Path(name)
         if not path.exists():
